@@ -1,0 +1,13 @@
+"""Element types.  Importing this package registers the built-in ones."""
+
+from netsim.elements import linear, sources  # noqa: F401  (registration side effect)
+from netsim.elements.base import (
+    Element,
+    Parameter,
+    TwoNodeElement,
+    element_type,
+    element_types,
+    register,
+)
+
+__all__ = ["Element", "Parameter", "TwoNodeElement", "element_type", "element_types", "register"]

@@ -1,0 +1,271 @@
+"""The element contract and the element-type registry.
+
+Sign conventions (used everywhere in netsim)
+---------------------------------------------
+* One translational axis; +x points toward the obstacle.  Positions in m, velocities in m/s.
+* A two-node element runs from node ``from`` to node ``to``.  Its deflection is
+  ``d = x_from - x_to`` [m] (positive when ``from`` closes in on ``to``, i.e. compression when
+  ``from`` is behind ``to``) and its deflection rate is ``rate = v_from - v_to`` [m/s].
+* Its force ``f`` [N] is positive in compression: it pushes ``from`` toward -x and ``to``
+  toward +x.  A car (``from``) pressing a spring into a pole (``to``) feels ``-f``.
+* A one-node source adds its force ``F`` [N] to its node along +x.
+
+The contract an element type fulfils (the assembler relies on nothing else)
+--------------------------------------------------------------------------
+An element type is a subclass of :class:`Element` that is instantiated once per network for
+*all* instances of that type (arrays of parameters), so that a 100,000-element chain costs a few
+vectorised numpy calls, never a Python loop per element.  A subclass declares:
+
+1. ``type_name``: the name used in model files (``type: spring``).
+2. ``ports``: the names of the nodes it connects, e.g. ``("from", "to")``.
+3. ``parameters``: a tuple of :class:`Parameter` (name, SI unit, description, bounds, default).
+4. ``rate_dependent`` / ``deflection_dependent``: whether its force depends on the deflection
+   rate / the deflection.  The reducer uses these to classify zero-mass nodes.
+5. ``linear``: True when its Jacobians are constant (the reducer then factors them once).
+6. ``n_states`` with ``initial_state`` and ``state_rate`` for internal states (hysteresis).
+7. ``node_forces`` and ``jacobians``: the force it puts on every node and the derivatives of
+   those forces with respect to node positions and velocities (sparse).
+8. ``stored_energy``, ``dissipated_power``, ``source_power``: its share of the energy account.
+9. ``mass_matrix``: its contribution to the network's mass matrix (inerters); none by default.
+
+:class:`TwoNodeElement` implements 7-9 from a scalar constitutive law ``law(d, rate, z, t)``, so a
+new spring or damper type is a parameter list and one or two formulas.  Third-party packages add
+types through the ``netsim.elements`` entry-point group; see :func:`element_type`.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+import scipy.sparse as sp
+
+from netsim.errors import NetsimError
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One parameter of an element type.
+
+    ``unit`` is the SI unit the value is stored in (a pint-parsable string, ``""`` for
+    dimensionless); ``positive`` forbids zero and negative values, ``minimum`` sets a lower bound.
+    ``default=None`` makes the parameter required.  ``kind="function"`` accepts a constant or a
+    callable of time (sources).
+    """
+
+    name: str
+    unit: str
+    description: str
+    default: float | None = None
+    positive: bool = False
+    minimum: float | None = None
+    kind: str = "number"
+
+    def check(self, value: Any) -> str | None:
+        """Return why ``value`` is not acceptable (``None`` when it is)."""
+        if self.kind == "function" and callable(value):
+            return None
+        if not np.isfinite(value):
+            return f"{self.name} must be finite, got {value}"
+        if self.positive and value <= 0:
+            return f"{self.name} must be > 0 {self.unit}, got {value:g}"
+        if self.minimum is not None and value < self.minimum:
+            return f"{self.name} must be >= {self.minimum:g} {self.unit}, got {value:g}"
+        return None
+
+
+DENSE_LIMIT = 64
+
+
+def small_dense(mat: sp.spmatrix) -> np.ndarray | sp.csr_matrix:
+    """Dense for small networks, where numpy's matmul is ~10x cheaper than a sparse one."""
+    return mat.toarray() if max(mat.shape) <= DENSE_LIMIT else mat.tocsr()
+
+
+class Element:
+    """Base of every element type: all instances of one type in one network.
+
+    ``names``: instance names; ``nodes``: integer array (n_instances, len(ports)) of node
+    indices into the network's node list; ``params``: parameter name -> values in SI units,
+    stored in ``self.p`` as columns of shape (n_instances, 1) (a list of callables for
+    ``kind="function"`` parameters); ``n_nodes``: number of nodes in the network.
+
+    Every method works on *k instants at once*: node vectors ``x``, ``v``, ``a`` have shape
+    (n_nodes, k), ``t`` has shape (k,), internal states ``z`` shape (n_instances, n_states, k),
+    so that laws written with numpy broadcasting serve the right-hand side (k = 1) and the
+    evaluation of a whole output grid alike.
+    """
+
+    type_name: ClassVar[str] = ""
+    ports: ClassVar[tuple[str, ...]] = ()
+    parameters: ClassVar[tuple[Parameter, ...]] = ()
+    rate_dependent: ClassVar[bool] = False
+    deflection_dependent: ClassVar[bool] = False
+    linear: ClassVar[bool] = True
+    n_states: ClassVar[int] = 0
+
+    def __init__(
+        self, names: list[str], nodes: np.ndarray, params: dict[str, Any], n_nodes: int
+    ) -> None:
+        self.names = names
+        self.nodes = nodes
+        self.p = {
+            k: v if isinstance(v, list) else np.asarray(v, dtype=float).reshape(-1, 1)
+            for k, v in params.items()
+        }
+        self.n_nodes = n_nodes
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+    # -- internal states ----------------------------------------------------------------------
+    def initial_state(self) -> np.ndarray:
+        """Initial internal states, shape (n_instances, n_states)."""
+        return np.zeros((len(self), self.n_states))
+
+    def state_rate(self, x: np.ndarray, v: np.ndarray, z: np.ndarray, t: float) -> np.ndarray:
+        return np.zeros_like(z)
+
+    # -- forces on nodes (n_nodes, k) and their sparse Jacobians ------------------------------
+    def node_forces(self, x: np.ndarray, v: np.ndarray, z: np.ndarray, t: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def jacobians(
+        self, x: np.ndarray, v: np.ndarray, z: np.ndarray, t: np.ndarray
+    ) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+        """d(node_forces)/dx and d(node_forces)/dv at one instant (k = 1), sparse."""
+        zero = sp.csr_matrix((self.n_nodes, self.n_nodes))
+        return zero, zero
+
+    # -- per-instance outputs and energy account -------------------------------------------------
+    def outputs(
+        self, x: np.ndarray, v: np.ndarray, a: np.ndarray, z: np.ndarray, t: float
+    ) -> dict[str, Any]:
+        """Per-instance output arrays keyed by suffix (``"f"`` force [N], ``"d"`` deflection [m])."""
+        return {}
+
+    def stored_energy(self, x: np.ndarray, z: np.ndarray) -> np.ndarray | float:
+        """Potential energy held by all instances [J], shape (k,)."""
+        return 0.0
+
+    def dissipated_power(self, x, v, z, t) -> np.ndarray | float:
+        """Power turned into heat by all instances [W] (>= 0 for passive elements), (k,)."""
+        return 0.0
+
+    def source_power(self, x, v, z, t) -> np.ndarray | float:
+        """Power delivered to the network from outside [W], shape (k,)."""
+        return 0.0
+
+    def mass_matrix(self) -> sp.csr_matrix | None:
+        """This type's contribution to the mass matrix [kg], (n_nodes, n_nodes); None: none."""
+        return None
+
+
+class TwoNodeElement(Element):
+    """An element between nodes ``from`` and ``to`` with a law ``f = law(d, rate, z, t)``.
+
+    ``d = x_from - x_to`` [m], ``rate = v_from - v_to`` [m/s], ``f`` [N] positive in compression
+    (see the module docstring).  Subclasses write :meth:`law` and, for speed and exact Newton
+    steps, :meth:`law_jacobian`; the default Jacobian is a central difference.
+    """
+
+    ports: ClassVar[tuple[str, ...]] = ("from", "to")
+
+    def __init__(
+        self, names: list[str], nodes: np.ndarray, params: dict[str, Any], n_nodes: int
+    ) -> None:
+        super().__init__(names, nodes, params, n_nodes)
+        n = len(names)
+        rows = np.repeat(np.arange(n), 2)
+        cols = nodes[:, :2].ravel()
+        vals = np.tile([1.0, -1.0], n)
+        # A maps node positions to deflections: d = A @ x.  Node forces are -A.T @ f.
+        self.A_sparse = sp.csr_matrix((vals, (rows, cols)), shape=(n, n_nodes))
+        self.A = small_dense(self.A_sparse)
+        self.AT = small_dense(self.A_sparse.T.tocsr())
+
+    def law(self, d: np.ndarray, rate: np.ndarray, z: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Force [N] (compression positive) from deflection [m] and rate [m/s], (n, k)."""
+        raise NotImplementedError
+
+    def law_jacobian(
+        self, d: np.ndarray, rate: np.ndarray, z: np.ndarray, t: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(df/dd, df/drate) per instance, broadcastable to d's shape."""
+        h_d = 1e-7 * np.maximum(1.0, np.abs(d))
+        h_r = 1e-7 * np.maximum(1.0, np.abs(rate))
+        dfd = (self.law(d + h_d, rate, z, t) - self.law(d - h_d, rate, z, t)) / (2 * h_d)
+        dfr = (self.law(d, rate + h_r, z, t) - self.law(d, rate - h_r, z, t)) / (2 * h_r)
+        return dfd, dfr
+
+    def node_forces(self, x: np.ndarray, v: np.ndarray, z: np.ndarray, t: np.ndarray) -> np.ndarray:
+        return -(self.AT @ self.law(self.A @ x, self.A @ v, z, t))
+
+    def jacobians(
+        self, x: np.ndarray, v: np.ndarray, z: np.ndarray, t: np.ndarray
+    ) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+        d, rate = self.A @ x, self.A @ v
+        dfd, dfr = self.law_jacobian(d, rate, z, t)
+        dfd = np.broadcast_to(dfd, d.shape)[:, 0]
+        dfr = np.broadcast_to(dfr, d.shape)[:, 0]
+        A = self.A_sparse
+        return -(A.T @ sp.diags(dfd) @ A).tocsr(), -(A.T @ sp.diags(dfr) @ A).tocsr()
+
+    def outputs(
+        self, x: np.ndarray, v: np.ndarray, a: np.ndarray, z: np.ndarray, t: float
+    ) -> dict[str, Any]:
+        d = self.A @ x
+        return {"f": self.law(d, self.A @ v, z, t), "d": d}
+
+
+# ---------------------------------------------------------------------------------------------
+# Registry
+# ---------------------------------------------------------------------------------------------
+_REGISTRY: dict[str, type[Element]] = {}
+_ENTRY_POINTS_LOADED = False
+ENTRY_POINT_GROUP = "netsim.elements"
+
+
+def register(cls: type[Element]) -> type[Element]:
+    """Class decorator: make ``cls`` available under ``cls.type_name``."""
+    if not cls.type_name:
+        raise TypeError(f"{cls.__name__} has no type_name")
+    _REGISTRY[cls.type_name] = cls
+    return cls
+
+
+def _load_entry_points() -> None:
+    # Loaded on first lookup of an unknown name, so start-up pays nothing when unused.
+    global _ENTRY_POINTS_LOADED
+    if _ENTRY_POINTS_LOADED:
+        return
+    _ENTRY_POINTS_LOADED = True
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        cls = ep.load()
+        if isinstance(cls, type) and issubclass(cls, Element):
+            _REGISTRY.setdefault(cls.type_name or ep.name, cls)
+
+
+def element_types() -> dict[str, type[Element]]:
+    """All registered element types, built-in and from entry points, by type name."""
+    _load_entry_points()
+    return dict(sorted(_REGISTRY.items()))
+
+
+def element_type(name: str) -> type[Element]:
+    """The element class registered as ``name``; a NetsimError suggests the closest name."""
+    if name not in _REGISTRY:
+        _load_entry_points()
+    if name in _REGISTRY:
+        return _REGISTRY[name]
+    close = difflib.get_close_matches(name, list(_REGISTRY), n=1)
+    hint = f"did you mean '{close[0]}'?" if close else f"known: {', '.join(sorted(_REGISTRY))}"
+    raise NetsimError(f"unknown element type '{name}' ({hint})")
+
+
+TimeFunction = Callable[[float], float]

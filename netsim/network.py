@@ -1,0 +1,193 @@
+"""Nodes, elements and the networkx graph that holds them: what a model *is*, before any equation.
+
+Units are SI throughout (kg, m, m/s, N, N/m, N s/m); the unit-aware front end is
+:mod:`netsim.spec`.  Signs: +x points toward the obstacle; see :mod:`netsim.elements.base`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import networkx as nx
+import numpy as np
+
+from netsim.elements import element_type
+from netsim.elements.base import Element
+from netsim.errors import NetsimError
+
+
+@dataclass
+class Node:
+    """A connection point on the axis.
+
+    ``mass`` [kg] (0: a zero-mass node); ``fixed``: held at ``x0`` for all time (pole, barrier,
+    ground); ``x0`` [m] and ``v0`` [m/s] initial position and velocity, ``None`` meaning "not
+    given" (0 for masses and fixed nodes; computed for zero-mass nodes from their force balance,
+    which is how netsim keeps their initial values consistent).
+    """
+
+    name: str
+    mass: float = 0.0
+    fixed: bool = False
+    x0: float | None = None
+    v0: float | None = None
+
+
+@dataclass
+class ElementInstance:
+    """One element of a network: its type, the nodes on its ports and its SI parameters."""
+
+    name: str
+    type: type[Element]
+    nodes: tuple[str, ...]
+    params: dict[str, Any] = field(default_factory=dict)
+
+
+class Network:
+    """A translational network under construction.
+
+    Build it with :meth:`node` (or the shortcuts :meth:`mass`, :meth:`fixed`) and :meth:`add`
+    (or :meth:`spring`, :meth:`damper`, :meth:`inerter`, :meth:`force`); every call validates
+    its input and returns the network so calls chain::
+
+        net = (Network("maxwell")
+               .mass("car", 873, v0=9.86).node("joint").fixed("pole")
+               .damper("c1", "car", "joint", c=19546).spring("k1", "joint", "pole", k=578171))
+
+    :attr:`graph` is a ``networkx.MultiGraph``: nodes carry their :class:`Node` as ``data``,
+    edges are two-node elements keyed by element name.
+    """
+
+    def __init__(self, name: str = "network", description: str = "") -> None:
+        self.name = name
+        self.description = description
+        self.nodes: dict[str, Node] = {}
+        self.elements: dict[str, ElementInstance] = {}
+
+    # -- nodes ------------------------------------------------------------------------------
+    def node(
+        self,
+        name: str,
+        mass: float = 0.0,
+        fixed: bool = False,
+        x0: float | None = None,
+        v0: float | None = None,
+    ) -> Network:
+        """Add a node; ``mass`` [kg] >= 0, ``x0`` [m], ``v0`` [m/s] (see :class:`Node`)."""
+        if name in self.nodes or name in self.elements:
+            raise NetsimError(f"duplicate name '{name}' (node and element names must be unique)")
+        if not np.isfinite(mass) or mass < 0:
+            raise NetsimError(f"node '{name}': mass must be >= 0 kg, got {mass}")
+        if fixed and mass:
+            raise NetsimError(f"node '{name}': a fixed node cannot carry a mass; drop one of them")
+        if fixed and v0:
+            raise NetsimError(f"node '{name}': a fixed node cannot move; remove v0")
+        for label, value in (("x0", x0), ("v0", v0)):
+            if value is not None and not np.isfinite(value):
+                raise NetsimError(f"node '{name}': {label} must be finite, got {value}")
+        self.nodes[name] = Node(name, float(mass), fixed, x0, v0)
+        return self
+
+    def mass(self, name: str, mass: float, x0: float | None = None, v0: float | None = None):
+        """Add a node with ``mass`` [kg] > 0."""
+        if not mass > 0:
+            raise NetsimError(f"node '{name}': mass must be > 0 kg, got {mass}")
+        return self.node(name, mass=mass, x0=x0, v0=v0)
+
+    def fixed(self, name: str, x0: float = 0.0) -> Network:
+        """Add a node held at ``x0`` [m]."""
+        return self.node(name, fixed=True, x0=x0)
+
+    # -- elements -----------------------------------------------------------------------------
+    def add(self, name: str, type: str | type[Element], *nodes: str, **params: Any) -> Network:
+        """Add an element of ``type`` (a registered name or an Element subclass) on ``nodes``.
+
+        Parameters are SI values keyed by the type's parameter names; missing ones take their
+        defaults, unknown ones are an error.
+        """
+        cls = element_type(type) if isinstance(type, str) else type
+        if name in self.elements or name in self.nodes:
+            raise NetsimError(f"duplicate name '{name}' (node and element names must be unique)")
+        if len(nodes) != len(cls.ports):
+            raise NetsimError(
+                f"element '{name}' ({cls.type_name}) connects {len(cls.ports)} node(s) "
+                f"({', '.join(cls.ports)}), got {len(nodes)}"
+            )
+        for port, node in zip(cls.ports, nodes):
+            if node not in self.nodes:
+                known = ", ".join(sorted(self.nodes)) or "none yet"
+                raise NetsimError(
+                    f"element '{name}' {port}: unknown node '{node}' (known: {known})"
+                )
+        if len(set(nodes)) != len(nodes):
+            raise NetsimError(f"element '{name}' connects node '{nodes[0]}' to itself")
+        self.elements[name] = ElementInstance(name, cls, tuple(nodes), check_params(name, cls, params))
+        return self
+
+    def spring(self, name: str, a: str, b: str, k: float, length: float = 0.0) -> Network:
+        """Linear spring from ``a`` to ``b``: ``k`` [N/m], free ``length`` [m]."""
+        return self.add(name, "spring", a, b, k=k, length=length)
+
+    def damper(self, name: str, a: str, b: str, c: float) -> Network:
+        """Linear damper from ``a`` to ``b``: ``c`` [N s/m]."""
+        return self.add(name, "damper", a, b, c=c)
+
+    def inerter(self, name: str, a: str, b: str, b_: float) -> Network:
+        """Inerter from ``a`` to ``b`` with inertance ``b_`` [kg]."""
+        return self.add(name, "inerter", a, b, b=b_)
+
+    def force(self, name: str, node: str, F: Any) -> Network:
+        """External force on ``node``: ``F`` [N] along +x, a constant or a callable of t [s]."""
+        return self.add(name, "force", node, F=F)
+
+    # -- views ----------------------------------------------------------------------------------
+    @property
+    def graph(self) -> nx.MultiGraph:
+        """The topology: node attribute ``data`` (a Node), edge attributes ``name``, ``data``."""
+        g = nx.MultiGraph(name=self.name)
+        for node in self.nodes.values():
+            g.add_node(node.name, data=node)
+        for el in self.elements.values():
+            first = el.nodes[0]
+            for other in el.nodes[1:]:
+                g.add_edge(first, other, key=el.name, name=el.name, data=el)
+        return g
+
+    def __repr__(self) -> str:
+        return f"Network({self.name!r}, {len(self.nodes)} nodes, {len(self.elements)} elements)"
+
+
+def check_params(name: str, cls: type[Element], given: dict[str, Any]) -> dict[str, Any]:
+    """Complete ``given`` with defaults and check names and bounds; return the SI values."""
+    declared = {p.name: p for p in cls.parameters}
+    extra = sorted(set(given) - set(declared))
+    if extra:
+        raise NetsimError(
+            f"element '{name}' ({cls.type_name}): unknown parameter '{extra[0]}' "
+            f"(parameters: {', '.join(declared) or 'none'})"
+        )
+    out: dict[str, Any] = {}
+    for pname, par in declared.items():
+        if pname in given:
+            value = given[pname]
+        elif par.default is not None:
+            value = par.default
+        else:
+            raise NetsimError(
+                f"element '{name}' ({cls.type_name}): missing parameter '{pname}' "
+                f"({par.description}, {par.unit})"
+            )
+        if not (par.kind == "function" and callable(value)):
+            try:
+                value = float(value)
+            except (TypeError, ValueError):
+                raise NetsimError(
+                    f"element '{name}' ({cls.type_name}): {pname} must be a number in "
+                    f"{par.unit}, got {value!r}"
+                ) from None
+        problem = par.check(value)
+        if problem:
+            raise NetsimError(f"element '{name}' ({cls.type_name}): {problem}")
+        out[pname] = value
+    return out

@@ -1,0 +1,399 @@
+"""Structural analysis of a DAE and its reduction to an explicit ODE ``y' = f(t, y)``.
+
+Every free node is given a role from what its force balance contains:
+
+* **inertial** (mass-matrix row non-zero): position and velocity are states; the balance gives
+  its acceleration.
+* **first-order** zero-mass node (a rate-dependent element such as a damper is attached): its
+  position is a state and its balance, solved for its *velocity*, gives that state's derivative
+  (the joint of the Maxwell model).
+* **algebraic** zero-mass node (only deflection-dependent elements): its balance, solved for its
+  *position*, is eliminated (two springs in series act as one).
+
+The zero-mass balances ``0 = F_Z(x, v, z, t)`` are solved inside the right-hand side for
+``u = (v of first-order nodes, x of algebraic nodes)`` by Newton's method with the elements'
+Jacobians; for linear networks the Jacobian is factored once and one step is exact.  Before any
+of that, a maximum matching of balances to unknowns on the bipartite incidence graph and the
+connected components of the network find unreducible networks and name their nodes.
+
+State vector: ``y = [x_I, v_I, x_Z1, z, E_dissipated, W_sources]`` (the last two are quadratures
+of the energy account, integrated with the motion so the balance is as accurate as the motion).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.csgraph as csgraph
+import scipy.sparse.linalg as spla
+
+from netsim.assemble import DAE
+from netsim.elements.base import small_dense
+from netsim.errors import ReductionError, SolverError
+
+
+@dataclass(frozen=True)
+class Roles:
+    """Node indices by role (see the module docstring)."""
+
+    inertial: np.ndarray
+    first_order: np.ndarray
+    algebraic: np.ndarray
+    fixed: np.ndarray
+
+    @property
+    def zero_mass(self) -> np.ndarray:
+        return np.concatenate([self.first_order, self.algebraic])
+
+
+def classify(dae: DAE) -> Roles:
+    """Give each node its role from the mass matrix and the elements' structural flags."""
+    free = ~dae.fixed
+    has_inertia = dae.M.diagonal() > 0
+    damped = dae.depends_v.diagonal().astype(bool)
+    idx = np.arange(dae.n_nodes)
+    return Roles(
+        inertial=idx[free & has_inertia],
+        first_order=idx[free & ~has_inertia & damped],
+        algebraic=idx[free & ~has_inertia & ~damped],
+        fixed=idx[dae.fixed],
+    )
+
+
+def _names(dae: DAE, idx) -> list[str]:
+    return [dae.node_names[i] for i in idx]
+
+
+def _fmt(names: list[str], limit: int = 8) -> str:
+    shown = ", ".join(f"'{n}'" for n in names[:limit])
+    return shown + (f" and {len(names) - limit} more" if len(names) > limit else "")
+
+
+def check_structure(dae: DAE, roles: Roles) -> None:
+    """Refuse networks whose zero-mass balances cannot determine their unknowns.
+
+    Raises ReductionError naming the nodes: zero-mass nodes with nothing attached, floating
+    subnetworks without mass or fixed node, and structurally singular balances (found by a
+    maximum matching of zero-mass balances to unknowns).
+    """
+    n = dae.n_nodes
+    Z = roles.zero_mass
+    touched = (dae.depends_x + dae.depends_v).astype(bool)
+    bare = [i for i in Z if touched[i].nnz == 0]
+    if bare:
+        raise ReductionError(
+            f"zero-mass node(s) {_fmt(_names(dae, bare))} have no spring or damper attached, "
+            "so nothing determines their motion: give them a mass, connect them, or remove them",
+            _names(dae, bare),
+        )
+    # Components of the coupling graph (elements and inerters); one without mass or fixed node
+    # floats: its balances sum to zero identically.
+    coupling = (touched + (dae.M != 0)).astype(bool)
+    n_comp, label = csgraph.connected_components(coupling, directed=False)
+    anchored = np.zeros(n_comp, dtype=bool)
+    anchored[label[roles.inertial]] = True
+    anchored[label[roles.fixed]] = True
+    for comp in range(n_comp):
+        members = np.flatnonzero(label == comp)
+        if not anchored[comp] and len(members):
+            names = _names(dae, members)
+            raise ReductionError(
+                f"nodes {_fmt(names)} form a subnetwork with no mass and no fixed node, so its "
+                "position is undetermined: add a mass or connect it to a fixed node",
+                names,
+            )
+    if len(Z) == 0:
+        return
+    # Bipartite incidence: rows = balances of zero-mass nodes, columns = their unknowns.
+    col_of = np.full(n, -1)
+    col_of[roles.first_order] = np.arange(len(roles.first_order))
+    col_of[roles.algebraic] = len(roles.first_order) + np.arange(len(roles.algebraic))
+    inc = sp.hstack(
+        [dae.depends_v[Z][:, roles.first_order], dae.depends_x[Z][:, roles.algebraic]]
+    ).tocsr().astype(np.int8)
+    match = csgraph.maximum_bipartite_matching(inc, perm_type="column")
+    unmatched = Z[match < 0]
+    if len(unmatched):
+        names = _names(dae, unmatched)
+        raise ReductionError(
+            f"the force balances of zero-mass node(s) {_fmt(names)} are structurally singular "
+            "(they cannot be solved for the nodes' motion): add a mass or a spring to a fixed "
+            "or massive node",
+            names,
+        )
+
+
+class ReducedODE:
+    """The explicit ODE of a DAE, with the maps back to every node's motion.
+
+    Attributes: ``dae``, ``roles``, ``y0`` (initial state), ``n_motion`` (number of states of
+    the motion, before internal element states and the two energy quadratures).
+    """
+
+    def __init__(self, dae: DAE) -> None:
+        self.dae = dae
+        self.roles = r = classify(dae)
+        check_structure(dae, r)
+        n = dae.n_nodes
+        self.nI, self.n1, self.n0 = len(r.inertial), len(r.first_order), len(r.algebraic)
+        self.n_motion = 2 * self.nI + self.n1
+        self.nz = dae.n_states
+        self.linear = all(g.linear for g in dae.groups)
+        self._Z = r.zero_mass
+        # Mass matrix of inertial nodes: diagonal unless inerters couple nodes.
+        M_II = dae.M[r.inertial][:, r.inertial].tocsc()
+        off_diag = (M_II - sp.diags(M_II.diagonal())).count_nonzero()
+        self._m_diag = M_II.diagonal() if off_diag == 0 else None
+        self._M_lu = None if off_diag == 0 else spla.splu(M_II)
+        # Selection matrices from y (motion part) and u to full node vectors.
+        iy = np.arange(self.n_motion)
+        self._Px = sp.csr_matrix(
+            (np.ones(self.nI + self.n1),
+             (np.concatenate([r.inertial, r.first_order]),
+              np.concatenate([iy[: self.nI], iy[2 * self.nI:]]))),
+            shape=(n, self.n_motion),
+        )
+        self._Pv = sp.csr_matrix(
+            (np.ones(self.nI), (r.inertial, iy[self.nI: 2 * self.nI])), shape=(n, self.n_motion)
+        )
+        nu = self.n1 + self.n0
+        self._Eu_x = sp.csr_matrix(
+            (np.ones(self.n0), (r.algebraic, self.n1 + np.arange(self.n0))), shape=(n, nu)
+        )
+        self._Eu_v = sp.csr_matrix(
+            (np.ones(self.n1), (r.first_order, np.arange(self.n1))), shape=(n, nu)
+        )
+        self._u_lu = None
+        self._u_zero = np.zeros((nu, 1))
+        self._Fu = None  # dF/du (all nodes), constant for linear networks
+        self._jac_const = None
+        z0 = dae.initial_states()
+        x = dae.x0.copy()[:, None]
+        v = np.where(dae.fixed, 0.0, dae.v0)[:, None]
+        v[self._Z] = 0.0
+        t0 = np.zeros(1)
+        if nu:
+            self._factor_u(x, v, z0[:, None], t0)
+        guess = np.concatenate([dae.v0[r.first_order], dae.x0[r.algebraic]])[:, None]
+        self._u_last = guess
+        u0 = self._solve_u(t0, x, v, z0[:, None], guess)[:, 0]
+        self._u_last = u0[:, None]
+        self._check_initial(u0)
+        self.y0 = np.concatenate(
+            [dae.x0[r.inertial], dae.v0[r.inertial], dae.x0[r.first_order], z0, [0.0, 0.0]]
+        )
+
+    # -- building full node vectors from states (columns are instants) ----------------------
+    def _split(self, Y: np.ndarray):
+        r, nI, n1 = self.roles, self.nI, self.n1
+        k = Y.shape[1]
+        x = np.repeat(self.dae.x0[:, None], k, axis=1)
+        v = np.zeros((self.dae.n_nodes, k))
+        x[r.inertial] = Y[:nI]
+        v[r.inertial] = Y[nI: 2 * nI]
+        x[r.first_order] = Y[2 * nI: 2 * nI + n1]
+        z = Y[self.n_motion: self.n_motion + self.nz]
+        return x, v, z
+
+    def _set_u(self, x, v, u):
+        v[self.roles.first_order] = u[: self.n1]
+        x[self.roles.algebraic] = u[self.n1:]
+
+    def _u_jacobian(self, x, v, z, t):
+        jx, jv = self.dae.jacobians(x, v, z, t)
+        r = self.roles
+        Fu = sp.hstack([jv[:, r.first_order], jx[:, r.algebraic]]).tocsr()
+        return Fu, jx, jv
+
+    def _factor_u(self, x, v, z, t):
+        """LU of dF_Z/du at one instant; a singular one is a ReductionError naming nodes."""
+        Fu, _, _ = self._u_jacobian(x, v, z, t)
+        Ju = Fu[self._Z].tocsc()
+        try:
+            lu = spla.splu(Ju)
+            diag = np.abs(lu.U.diagonal())
+            ok = bool(np.all(np.isfinite(diag)) and diag.min() > 1e-12 * max(1.0, abs(Ju).max()))
+        except RuntimeError:
+            ok = False
+        if not ok:
+            self._raise_singular(Ju.toarray() if Ju.shape[0] <= 2000 else None)
+        if self.linear:
+            self._u_lu, self._Fu = lu, small_dense(Fu)
+        return lu
+
+    def _raise_singular(self, dense):
+        Z = self._Z
+        if dense is None:
+            culprits = list(Z)
+        else:
+            null = np.abs(np.linalg.svd(dense)[2][-1])
+            culprits = list(Z[null > 1e-8 * null.max()])
+        names = _names(self.dae, culprits)
+        raise ReductionError(
+            f"the force balances of zero-mass node(s) {_fmt(names)} are singular: dampers or "
+            "springs joining only zero-mass nodes leave their motion undetermined; add a mass, "
+            "or a spring or damper to a fixed or massive node",
+            names,
+        )
+
+    def _solve_u(self, t, x, v, z, guess):
+        """Solve the zero-mass balances for u (n_u, k), in place in x and v; return u."""
+        if self.n1 + self.n0 == 0:
+            return np.zeros((0, x.shape[1]))
+        u = np.array(guess, dtype=float)
+        self._set_u(x, v, u)
+        Z = self._Z
+        if self.linear:
+            u -= self._u_lu.solve(self.dae.forces(x, v, z, t)[Z])
+            self._set_u(x, v, u)
+            return u
+        for j in range(x.shape[1]):  # Newton, one instant at a time
+            xj, vj, zj, tj = x[:, j:j + 1], v[:, j:j + 1], z[:, j:j + 1], t[j:j + 1]
+            for _ in range(30):
+                g = self.dae.forces(xj, vj, zj, tj)[Z]
+                du = self._factor_u(xj, vj, zj, tj).solve(g)
+                u[:, j:j + 1] -= du
+                self._set_u(xj, vj, u[:, j:j + 1])
+                if np.max(np.abs(du)) <= 1e-12 * max(1.0, np.max(np.abs(u[:, j]))):
+                    break
+            else:
+                raise SolverError(
+                    f"t = {tj[0]:.6g} s: Newton's method on the zero-mass balances did not "
+                    "converge; check the nonlinear elements' laws, or add small masses"
+                )
+            x[:, j:j + 1], v[:, j:j + 1] = xj, vj
+        return u
+
+    def _check_initial(self, u0):
+        dae, r = self.dae, self.roles
+        for nodes, values, given, user, label, unit in (
+            (r.first_order, u0[: self.n1], dae.v0_given, dae.v0, "v0", "m/s"),
+            (r.algebraic, u0[self.n1:], dae.x0_given, dae.x0, "x0", "m"),
+        ):
+            for i, val in zip(nodes, values):
+                if given[i] and abs(user[i] - val) > 1e-9 * max(1.0, abs(val)):
+                    raise ReductionError(
+                        f"node '{dae.node_names[i]}': {label} = {user[i]:g} {unit} is "
+                        f"inconsistent with its force balance, which gives {val:.6g} {unit} "
+                        f"(a zero-mass node's {label} follows from the network): remove {label}",
+                        [dae.node_names[i]],
+                    )
+
+    # -- the ODE --------------------------------------------------------------------------------
+    def complete(self, t: np.ndarray, Y: np.ndarray):
+        """Node positions, velocities (n_nodes, k), internal states and node forces at the k
+        instants ``t`` (k,) with states ``Y`` (n_y, k)."""
+        x, v, z = self._split(Y)
+        if self.n1 + self.n0:
+            if self.linear:
+                # The balances are linear in u: one evaluation at u = 0, then correct F.
+                k = Y.shape[1]
+                self._set_u(x, v, np.zeros((len(self._Z), k)))
+                F = self.dae.forces(x, v, z, t)
+                du = -self._u_lu.solve(F[self._Z])
+                self._set_u(x, v, du)
+                return x, v, z, F + self._Fu @ du
+            guess = self._u_last if Y.shape[1] == 1 else np.repeat(self._u_last, Y.shape[1], 1)
+            u = self._solve_u(t, x, v, z, guess)
+            self._u_last = u[:, -1:]
+        return x, v, z, self.dae.forces(x, v, z, t)
+
+    def accelerations(self, F: np.ndarray) -> np.ndarray:
+        """Accelerations [m/s^2] of the inertial nodes from the node forces (n_nodes, k)."""
+        FI = F[self.roles.inertial]
+        if self._m_diag is not None:
+            return FI / self._m_diag[:, None]
+        return self._M_lu.solve(FI)
+
+    def derivatives(self, t: np.ndarray, Y: np.ndarray) -> np.ndarray:
+        """dY/dt at k instants (columns)."""
+        x, v, z, F = self.complete(t, Y)
+        r = self.roles
+        diss, src = self.dae.powers(x, v, z, t)
+        return np.vstack(
+            [v[r.inertial], self.accelerations(F), v[r.first_order],
+             self.dae.state_rates(x, v, z, t), diss[None, :], src[None, :]]
+        )
+
+    def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+        """The ODE's right-hand side f(t, y) for solve_ivp."""
+        return self.derivatives(np.array([t]), y[:, None])[:, 0]
+
+    def _minv(self, mat: sp.csr_matrix) -> sp.csr_matrix:
+        if self._m_diag is not None:
+            return (sp.diags(1.0 / self._m_diag) @ mat).tocsr()
+        r = self.roles
+        M_II = self.dae.M[r.inertial][:, r.inertial].tocsc()
+        return sp.csr_matrix(spla.spsolve(M_II, mat.tocsc()))
+
+    @property
+    def has_jacobian(self) -> bool:
+        """Analytic Jacobians are written for networks without internal element states."""
+        return self.nz == 0
+
+    def jac(self, t: float, y: np.ndarray) -> sp.csr_matrix:
+        """Sparse Jacobian of :meth:`rhs` (energy quadratures get zero rows: nothing uses them).
+
+        With u(y) the zero-mass unknowns, du/dy = -(dF_Z/du)^-1 dF_Z/dy (implicit function
+        theorem); node motion is then x = Px y + Eu_x u, v = Pv y + Eu_v u.
+        """
+        if self._jac_const is not None:
+            return self._jac_const
+        tt = np.array([t])
+        x, v, z, _ = self.complete(tt, y[:, None])
+        Fu, jx, jv = self._u_jacobian(x, v, z, tt)
+        r, Z = self.roles, self._Z
+        if self.n1 + self.n0:
+            Gy = (jx[Z] @ self._Px + jv[Z] @ self._Pv).tocsc()
+            D = spla.spsolve(Fu[Z].tocsc(), Gy)
+            D = D.tocsr() if sp.issparse(D) else sp.csr_matrix(D.reshape(len(Z), -1))
+            X = self._Px + self._Eu_x @ D
+            V = self._Pv + self._Eu_v @ D
+        else:
+            X, V = self._Px, self._Pv
+        dF = (jx @ X + jv @ V).tocsr()
+        J = sp.vstack([V[r.inertial], self._minv(dF[r.inertial]), V[r.first_order]])
+        n_rest = len(self.y0) - self.n_motion
+        J = sp.bmat([[J, None], [None, sp.csr_matrix((n_rest, n_rest))]]).tocsr()
+        if self.linear:
+            self._jac_const = J
+        return J
+
+    # -- outputs ---------------------------------------------------------------------------------
+    def motion(self, t: np.ndarray, Y: np.ndarray, h: float = 1e-6):
+        """(x, v, a, z) of every node at the k instants ``t`` with states ``Y`` (n_y, k).
+
+        Velocities of algebraic nodes and accelerations of zero-mass nodes are derivatives along
+        the trajectory, by a central difference over ``t +/- h`` with ``Y +/- h Y'`` (the path's
+        second-order terms cancel, so the error is O(h^2)).
+        """
+        x, v, z, F = self.complete(t, Y)
+        a = np.zeros_like(x)
+        r = self.roles
+        if len(r.inertial):
+            a[r.inertial] = self.accelerations(F)
+        if self.n0 or self.n1:
+            f = self.derivatives(t, Y)
+            vp = self._velocity(t + h, Y + h * f, h)
+            vm = self._velocity(t - h, Y - h * f, h)
+            if self.n0:
+                v[r.algebraic] = self._velocity(t, Y, h)[r.algebraic]
+            a[self._Z] = (vp[self._Z] - vm[self._Z]) / (2 * h)
+        return x, v, a, z
+
+    def _velocity(self, t, Y, h):
+        x, v, _, _ = self.complete(t, Y)
+        if self.n0:
+            f = self.derivatives(t, Y)
+            alg = self.roles.algebraic
+            xp = self.complete(t + h, Y + h * f)[0]
+            xm = self.complete(t - h, Y - h * f)[0]
+            v[alg] = (xp[alg] - xm[alg]) / (2 * h)
+        return v
+
+
+def reduce(dae: DAE) -> ReducedODE:
+    """Classify, check and reduce ``dae``; raises ReductionError naming the nodes at fault."""
+    return ReducedODE(dae)
