@@ -17,7 +17,23 @@ from netsim.results import Results
 from netsim.solve import Event, max_crush, simulate
 
 __all__ = [
-    "DAE", "Element", "Event", "NetsimError", "Network", "Node", "Parameter", "ReducedODE",
-    "ReductionError", "Results", "SolverError", "TwoNodeElement", "assemble", "closed_forms",
-    "element_types", "max_crush", "reduce", "register", "simulate",
+    "DAE",
+    "Element",
+    "Event",
+    "NetsimError",
+    "Network",
+    "Node",
+    "Parameter",
+    "ReducedODE",
+    "ReductionError",
+    "Results",
+    "SolverError",
+    "TwoNodeElement",
+    "assemble",
+    "closed_forms",
+    "element_types",
+    "max_crush",
+    "reduce",
+    "register",
+    "simulate",
 ]

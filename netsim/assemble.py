@@ -78,7 +78,8 @@ class DAE:
     def state_rates(self, x, v, z, t) -> np.ndarray:
         out = np.empty_like(z)
         for g, sl in self.element_slices:
-            out[sl] = g.state_rate(x, v, self._z(z, g, sl), t).reshape(-1, z.shape[-1])
+            if g.n_states:
+                out[sl] = g.state_rate(x, v, self._z(z, g, sl), t).reshape(-1, z.shape[-1])
         return out
 
     def initial_states(self) -> np.ndarray:

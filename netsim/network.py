@@ -122,7 +122,9 @@ class Network:
                 )
         if len(set(nodes)) != len(nodes):
             raise NetsimError(f"element '{name}' connects node '{nodes[0]}' to itself")
-        self.elements[name] = ElementInstance(name, cls, tuple(nodes), check_params(name, cls, params))
+        self.elements[name] = ElementInstance(
+            name, cls, tuple(nodes), check_params(name, cls, params)
+        )
         return self
 
     def spring(self, name: str, a: str, b: str, k: float, length: float = 0.0) -> Network:

@@ -110,9 +110,11 @@ def check_structure(dae: DAE, roles: Roles) -> None:
     col_of = np.full(n, -1)
     col_of[roles.first_order] = np.arange(len(roles.first_order))
     col_of[roles.algebraic] = len(roles.first_order) + np.arange(len(roles.algebraic))
-    inc = sp.hstack(
-        [dae.depends_v[Z][:, roles.first_order], dae.depends_x[Z][:, roles.algebraic]]
-    ).tocsr().astype(np.int8)
+    inc = (
+        sp.hstack([dae.depends_v[Z][:, roles.first_order], dae.depends_x[Z][:, roles.algebraic]])
+        .tocsr()
+        .astype(np.int8)
+    )
     match = csgraph.maximum_bipartite_matching(inc, perm_type="column")
     unmatched = Z[match < 0]
     if len(unmatched):
@@ -150,13 +152,17 @@ class ReducedODE:
         # Selection matrices from y (motion part) and u to full node vectors.
         iy = np.arange(self.n_motion)
         self._Px = sp.csr_matrix(
-            (np.ones(self.nI + self.n1),
-             (np.concatenate([r.inertial, r.first_order]),
-              np.concatenate([iy[: self.nI], iy[2 * self.nI:]]))),
+            (
+                np.ones(self.nI + self.n1),
+                (
+                    np.concatenate([r.inertial, r.first_order]),
+                    np.concatenate([iy[: self.nI], iy[2 * self.nI :]]),
+                ),
+            ),
             shape=(n, self.n_motion),
         )
         self._Pv = sp.csr_matrix(
-            (np.ones(self.nI), (r.inertial, iy[self.nI: 2 * self.nI])), shape=(n, self.n_motion)
+            (np.ones(self.nI), (r.inertial, iy[self.nI : 2 * self.nI])), shape=(n, self.n_motion)
         )
         nu = self.n1 + self.n0
         self._Eu_x = sp.csr_matrix(
@@ -192,14 +198,14 @@ class ReducedODE:
         x = np.repeat(self.dae.x0[:, None], k, axis=1)
         v = np.zeros((self.dae.n_nodes, k))
         x[r.inertial] = Y[:nI]
-        v[r.inertial] = Y[nI: 2 * nI]
-        x[r.first_order] = Y[2 * nI: 2 * nI + n1]
-        z = Y[self.n_motion: self.n_motion + self.nz]
+        v[r.inertial] = Y[nI : 2 * nI]
+        x[r.first_order] = Y[2 * nI : 2 * nI + n1]
+        z = Y[self.n_motion : self.n_motion + self.nz]
         return x, v, z
 
     def _set_u(self, x, v, u):
         v[self.roles.first_order] = u[: self.n1]
-        x[self.roles.algebraic] = u[self.n1:]
+        x[self.roles.algebraic] = u[self.n1 :]
 
     def _u_jacobian(self, x, v, z, t):
         jx, jv = self.dae.jacobians(x, v, z, t)
@@ -250,12 +256,12 @@ class ReducedODE:
             self._set_u(x, v, u)
             return u
         for j in range(x.shape[1]):  # Newton, one instant at a time
-            xj, vj, zj, tj = x[:, j:j + 1], v[:, j:j + 1], z[:, j:j + 1], t[j:j + 1]
+            xj, vj, zj, tj = x[:, j : j + 1], v[:, j : j + 1], z[:, j : j + 1], t[j : j + 1]
             for _ in range(30):
                 g = self.dae.forces(xj, vj, zj, tj)[Z]
                 du = self._factor_u(xj, vj, zj, tj).solve(g)
-                u[:, j:j + 1] -= du
-                self._set_u(xj, vj, u[:, j:j + 1])
+                u[:, j : j + 1] -= du
+                self._set_u(xj, vj, u[:, j : j + 1])
                 if np.max(np.abs(du)) <= 1e-12 * max(1.0, np.max(np.abs(u[:, j]))):
                     break
             else:
@@ -263,14 +269,14 @@ class ReducedODE:
                     f"t = {tj[0]:.6g} s: Newton's method on the zero-mass balances did not "
                     "converge; check the nonlinear elements' laws, or add small masses"
                 )
-            x[:, j:j + 1], v[:, j:j + 1] = xj, vj
+            x[:, j : j + 1], v[:, j : j + 1] = xj, vj
         return u
 
     def _check_initial(self, u0):
         dae, r = self.dae, self.roles
         for nodes, values, given, user, label, unit in (
             (r.first_order, u0[: self.n1], dae.v0_given, dae.v0, "v0", "m/s"),
-            (r.algebraic, u0[self.n1:], dae.x0_given, dae.x0, "x0", "m"),
+            (r.algebraic, u0[self.n1 :], dae.x0_given, dae.x0, "x0", "m"),
         ):
             for i, val in zip(nodes, values):
                 if given[i] and abs(user[i] - val) > 1e-9 * max(1.0, abs(val)):
@@ -313,8 +319,14 @@ class ReducedODE:
         r = self.roles
         diss, src = self.dae.powers(x, v, z, t)
         return np.vstack(
-            [v[r.inertial], self.accelerations(F), v[r.first_order],
-             self.dae.state_rates(x, v, z, t), diss[None, :], src[None, :]]
+            [
+                v[r.inertial],
+                self.accelerations(F),
+                v[r.first_order],
+                self.dae.state_rates(x, v, z, t),
+                diss[None, :],
+                src[None, :],
+            ]
         )
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
@@ -347,7 +359,7 @@ class ReducedODE:
         r, Z = self.roles, self._Z
         if self.n1 + self.n0:
             Gy = (jx[Z] @ self._Px + jv[Z] @ self._Pv).tocsc()
-            D = spla.spsolve(Fu[Z].tocsc(), Gy)
+            D = -spla.spsolve(Fu[Z].tocsc(), Gy)
             D = D.tocsr() if sp.issparse(D) else sp.csr_matrix(D.reshape(len(Z), -1))
             X = self._Px + self._Eu_x @ D
             V = self._Pv + self._Eu_v @ D

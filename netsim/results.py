@@ -77,8 +77,9 @@ class Snapshot:
         idx = _element_index(self.ode)
         if name in idx:
             g, k = idx[name]
-            out = _group_outputs(self.ode, g, x[:, None], v[:, None], a[:, None], z,
-                                 np.array([self.t]))
+            out = _group_outputs(
+                self.ode, g, x[:, None], v[:, None], a[:, None], z, np.array([self.t])
+            )
             if q in out:
                 return float(np.asarray(out[q])[k, 0])
         raise KeyError(key)
@@ -88,8 +89,10 @@ def _group_outputs(ode: ReducedODE, group: Any, x, v, a, z, t) -> dict[str, np.n
     for g, sl in ode.dae.element_slices:
         if g is group:
             zg = z[sl].reshape(len(g), g.n_states, x.shape[1])
-            return {q: np.broadcast_to(val, (len(g), x.shape[1]))
-                    for q, val in g.outputs(x, v, a, zg, t).items()}
+            return {
+                q: np.broadcast_to(val, (len(g), x.shape[1]))
+                for q, val in g.outputs(x, v, a, zg, t).items()
+            }
     raise KeyError(group)
 
 
@@ -113,8 +116,12 @@ class Results:
 
     @classmethod
     def from_solution(
-        cls, ode: ReducedODE, t: np.ndarray, y: np.ndarray,
-        events: dict[str, tuple[np.ndarray, np.ndarray]], **info: Any,
+        cls,
+        ode: ReducedODE,
+        t: np.ndarray,
+        y: np.ndarray,
+        events: dict[str, tuple[np.ndarray, np.ndarray]],
+        **info: Any,
     ) -> Results:
         """Evaluate every output of ``ode`` at the solver's (t, y); ``events``: name ->
         (times, states) as ``solve_ivp`` returns them."""
@@ -149,18 +156,22 @@ class Results:
                         data[f"{name}.{q}"] = stack[k]
         diss, work = y[-2], y[-1]
         energy = {
-            "kinetic": kin, "stored": stored, "dissipated": diss.copy(), "source_work": work.copy(),
+            "kinetic": kin,
+            "stored": stored,
+            "dissipated": diss.copy(),
+            "source_work": work.copy(),
         }
         energy["balance"] = kin + stored + diss - work
         masses = [dae.node_names[i] for i in r.inertial if dae.mass[i] > 0]
         ev_t, ev_data = {}, {}
         for name, (te, ye) in events.items():
             ev_t[name] = np.asarray(te, dtype=float)
-            ye = np.asarray(ye, dtype=float).reshape(len(ev_t[name]), -1).T
-            xe, ve = ode.motion(ev_t[name], ye)[:2] if len(ev_t[name]) else (None, None)
+            ye = np.asarray(ye, dtype=float).reshape(len(ev_t[name]), len(ode.y0)).T
+            xe, ve = ode.motion(ev_t[name], ye)[:2]
             ev_data[name] = {
-                f"{dae.node_names[i]}.{q}": (arr[i] if arr is not None else np.zeros(0))
-                for i in free for q, arr in (("x", xe), ("v", ve))
+                f"{dae.node_names[i]}.{q}": arr[i]
+                for i in free
+                for q, arr in (("x", xe), ("v", ve))
             }
         return cls(np.asarray(t), data, energy, ev_t, ev_data, masses, dict(info))
 
@@ -182,8 +193,10 @@ class Results:
         """max |balance(t) - balance(0)| over the largest energy present [-]."""
         b = self.energy["balance"]
         scale = max(
-            np.max(np.abs(self.energy["kinetic"])), np.max(np.abs(self.energy["stored"])),
-            np.max(np.abs(self.energy["source_work"])), np.max(np.abs(self.energy["dissipated"])),
+            np.max(np.abs(self.energy["kinetic"])),
+            np.max(np.abs(self.energy["stored"])),
+            np.max(np.abs(self.energy["source_work"])),
+            np.max(np.abs(self.energy["dissipated"])),
             1e-300,
         )
         return float(np.max(np.abs(b - b[0])) / scale)

@@ -1,11 +1,17 @@
 """Integration of a reduced network with ``scipy.integrate.solve_ivp``, and events.
 
 Defaults (documented in the README): ``method="auto"``, ``rtol=1e-9``, ``atol=1e-12`` (on
-positions [m], velocities [m/s] and energies [J] alike).  ``auto`` picks ``LSODA``, which
-switches by itself between a non-stiff Adams method and a stiff BDF method (given the analytic
-Jacobian), for networks of up to ``AUTO_DENSE_LIMIT`` states; larger networks use ``BDF`` with the
-analytic *sparse* Jacobian, since LSODA only accepts dense ones.  Any ``solve_ivp`` method name
-(or OdeSolver subclass) may be given instead.
+positions [m], velocities [m/s] and energies [J] alike).  ``auto`` picks
+
+* ``LSODA`` for networks of up to ``AUTO_DENSE_LIMIT`` states: it switches by itself between a
+  non-stiff Adams method and a stiff BDF method (given the analytic Jacobian);
+* ``BDF`` with the analytic *sparse* Jacobian for larger networks (LSODA takes only dense ones);
+* ``exact`` (the matrix exponential of :mod:`netsim.linear`) for a linear time-invariant network
+  whose fastest mode turns more than ``AUTO_STIFF_LIMIT`` radians over the run: such a mode
+  (a 1 g mass between 1e6 N/m springs) would cost any time-stepper tens of thousands of steps
+  to follow, and the exact flow costs a few hundred matrix products.
+
+Any ``solve_ivp`` method name (or OdeSolver subclass), or ``"exact"``, may be given instead.
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ from scipy.integrate import solve_ivp
 
 from netsim.assemble import assemble
 from netsim.errors import NetsimError, SolverError
+from netsim.linear import fastest_rate, is_lti, solve_exact
 from netsim.network import Network
 from netsim.reduce import ReducedODE, reduce
 from netsim.results import Results, Snapshot
@@ -25,6 +32,8 @@ from netsim.results import Results, Snapshot
 DEFAULT_RTOL = 1e-9
 DEFAULT_ATOL = 1e-12
 AUTO_DENSE_LIMIT = 400
+AUTO_STIFF_LIMIT = 5000.0
+METHODS = ("auto", "exact", "LSODA", "BDF", "Radau", "RK45", "RK23", "DOP853")
 
 
 @dataclass
@@ -79,16 +88,30 @@ def simulate(
         if not dt > 0:
             raise NetsimError(f"dt must be > 0 s, got {dt}")
         n = int(round(t_end / dt))
-        t_eval = np.linspace(0.0, n * dt, n + 1)
-        t_eval = t_eval[t_eval <= t_end * (1 + 1e-12)]
+        t_eval = np.minimum(np.linspace(0.0, n * dt, n + 1), t_end)
+        t_eval = np.unique(t_eval)
     if max_crush_of is None:
         max_crush_of = [dae.node_names[i] for i in ode.roles.inertial if dae.mass[i] > 0]
     all_events = [max_crush(n) for n in max_crush_of] + list(events)
     for ev in all_events:
         Snapshot.check_name(ode, ev)
     wrapped = [_wrap(ode, ev) for ev in all_events]
+    if isinstance(method, str) and method not in METHODS:
+        raise NetsimError(f"unknown method '{method}' (choose from {', '.join(METHODS)})")
+    for label, tol in (("rtol", rtol), ("atol", atol)):
+        if not (np.isfinite(tol) and tol > 0):
+            raise NetsimError(f"{label} must be a positive number, got {tol}")
     if method == "auto":
-        method = "LSODA" if len(ode.y0) <= AUTO_DENSE_LIMIT else "BDF"
+        method = _auto_method(ode, t_end)
+    if method == "exact":
+        if not is_lti(ode):
+            raise NetsimError(
+                "method 'exact' needs a linear, time-invariant network (no nonlinear elements, "
+                "internal states or time-varying sources); use a solve_ivp method"
+            )
+        t, Y, te, ye = solve_exact(ode, t_end, t_eval, wrapped)
+        ev = {e.name: (a, b) for e, a, b in zip(all_events, te, ye)}
+        return Results.from_solution(ode, t, Y, ev, method="exact", rtol=0.0, atol=0.0)
     options: dict = {}
     implicit = method in ("LSODA", "BDF", "Radau")
     if implicit and ode.has_jacobian:
@@ -98,16 +121,22 @@ def simulate(
             options["jac"] = ode.jac
     fun = ode.rhs
     if progress is not None:
+
         def fun(t, y, _rhs=ode.rhs):
             progress(t)
             return _rhs(t, y)
-    try:
-        sol = solve_ivp(
-            fun, (0.0, t_end), ode.y0, method=method, t_eval=t_eval, rtol=rtol, atol=atol,
-            events=wrapped or None, **options,
-        )
-    except (ValueError, TypeError) as exc:
-        raise NetsimError(f"solver: {exc}") from None
+
+    sol = solve_ivp(
+        fun,
+        (0.0, t_end),
+        ode.y0,
+        method=method,
+        t_eval=t_eval,
+        rtol=rtol,
+        atol=atol,
+        events=wrapped or None,
+        **options,
+    )
     if sol.status < 0:
         raise SolverError(
             f"the solver ({method}) failed at t = {sol.t[-1]:.6g} s: {sol.message}; try "
@@ -118,11 +147,16 @@ def simulate(
             f"the solution became non-finite ({method}); check for zero or negative parameters, "
             "or try --method Radau"
         )
-    ev = {
-        e.name: (te, ye)
-        for e, te, ye in zip(all_events, sol.t_events or [], sol.y_events or [])
-    }
+    ev = {e.name: (te, ye) for e, te, ye in zip(all_events, sol.t_events or [], sol.y_events or [])}
     return Results.from_solution(ode, sol.t, sol.y, ev, method=str(method), rtol=rtol, atol=atol)
+
+
+def _auto_method(ode: ReducedODE, t_end: float) -> str:
+    if len(ode.y0) > AUTO_DENSE_LIMIT:
+        return "BDF"
+    if is_lti(ode) and fastest_rate(ode) * t_end > AUTO_STIFF_LIMIT:
+        return "exact"
+    return "LSODA"
 
 
 def _wrap(ode: ReducedODE, ev: Event):

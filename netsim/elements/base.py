@@ -21,7 +21,8 @@ vectorised numpy calls, never a Python loop per element.  A subclass declares:
 3. ``parameters``: a tuple of :class:`Parameter` (name, SI unit, description, bounds, default).
 4. ``rate_dependent`` / ``deflection_dependent``: whether its force depends on the deflection
    rate / the deflection.  The reducer uses these to classify zero-mass nodes.
-5. ``linear``: True when its Jacobians are constant (the reducer then factors them once).
+5. ``linear``: True when its Jacobians are constant (the reducer then factors them once);
+   ``time_invariant``: False when it depends explicitly on time (then no exact solution).
 6. ``n_states`` with ``initial_state`` and ``state_rate`` for internal states (hysteresis).
 7. ``node_forces`` and ``jacobians``: the force it puts on every node and the derivatives of
    those forces with respect to node positions and velocities (sparse).
@@ -107,6 +108,11 @@ class Element:
     linear: ClassVar[bool] = True
     n_states: ClassVar[int] = 0
 
+    @property
+    def time_invariant(self) -> bool:
+        """False when the law depends explicitly on time (a source given as a function of t)."""
+        return True
+
     def __init__(
         self, names: list[str], nodes: np.ndarray, params: dict[str, Any], n_nodes: int
     ) -> None:
@@ -144,7 +150,7 @@ class Element:
     def outputs(
         self, x: np.ndarray, v: np.ndarray, a: np.ndarray, z: np.ndarray, t: float
     ) -> dict[str, Any]:
-        """Per-instance output arrays keyed by suffix (``"f"`` force [N], ``"d"`` deflection [m])."""
+        """Per-instance outputs by suffix: ``"f"`` force [N], ``"d"`` deflection [m]."""
         return {}
 
     def stored_energy(self, x: np.ndarray, z: np.ndarray) -> np.ndarray | float:

@@ -18,7 +18,9 @@ class Force(Element):
 
     type_name = "force"
     ports = ("node",)
-    parameters = (Parameter("F", "N", "force along +x (constant or function of t)", kind="function"),)
+    parameters = (
+        Parameter("F", "N", "force along +x (constant or function of t)", kind="function"),
+    )
 
     def __init__(self, names, nodes, params, n_nodes):
         super().__init__(names, nodes, params, n_nodes)
@@ -31,6 +33,10 @@ class Force(Element):
         values = params["F"]
         self._callables = [(i, f) for i, f in enumerate(values) if callable(f)]
         self._const = np.array([[0.0 if callable(f) else float(f)] for f in values])
+
+    @property
+    def time_invariant(self) -> bool:
+        return not self._callables
 
     def value(self, t: np.ndarray) -> np.ndarray:
         """Forces [N] at times ``t`` (k,), shape (n_instances, k)."""

@@ -1,0 +1,28 @@
+"""The paper's networks built with the Python API (shared by the tests)."""
+
+from netsim import Network
+
+
+def spring_mass(k: float, m: float, v: float) -> Network:
+    return Network("spring-mass").mass("car", m, v0=v).fixed("pole").spring("k", "car", "pole", k)
+
+
+def kelvin(k: float, c: float, m: float, v: float) -> Network:
+    return (
+        Network("kelvin")
+        .mass("car", m, v0=v)
+        .fixed("pole")
+        .spring("k", "car", "pole", k)
+        .damper("c", "car", "pole", c)
+    )
+
+
+def maxwell(k: float, c: float, m: float, v: float) -> Network:
+    return (
+        Network("maxwell")
+        .mass("car", m, v0=v)
+        .node("joint")
+        .fixed("pole")
+        .damper("c", "car", "joint", c)
+        .spring("k", "joint", "pole", k)
+    )
