@@ -7,14 +7,16 @@ Units are SI throughout (kg, m, m/s, N, N/m, N s/m); the unit-aware front end is
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import networkx as nx
 import numpy as np
 
 from netsim.elements import element_type
 from netsim.elements.base import Element
 from netsim.errors import NetsimError
+
+if TYPE_CHECKING:
+    import networkx as nx
 
 
 @dataclass
@@ -147,6 +149,8 @@ class Network:
     @property
     def graph(self) -> nx.MultiGraph:
         """The topology: node attribute ``data`` (a Node), edge attributes ``name``, ``data``."""
+        import networkx as nx  # imported here: a plain simulation never needs it
+
         g = nx.MultiGraph(name=self.name)
         for node in self.nodes.values():
             g.add_node(node.name, data=node)

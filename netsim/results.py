@@ -68,6 +68,15 @@ class Snapshot:
         v = self._motion()[1]
         return float(v[g.nodes[k, 0]] - v[g.nodes[k, 1]])
 
+    def accel(self, node: str) -> float:
+        """Acceleration [m/s^2] of ``node`` (exact for inertial nodes, cheap)."""
+        r = self.ode.roles
+        i = self.ode.dae.node_names.index(node)
+        if i in r.inertial:
+            F = self.ode.complete(np.array([self.t]), self.y[:, None])[3]
+            return float(self.ode.accelerations(F)[int(np.flatnonzero(r.inertial == i)[0]), 0])
+        return float(self._motion()[2][i])
+
     def __getitem__(self, key: str) -> float:
         name, _, q = key.rpartition(".")
         x, v, a, z = self._motion()
@@ -214,6 +223,19 @@ class Results:
         x = self[f"{node}.x"]
         k = int(np.argmax(x))
         return float(x[k]), float(self.t[k])
+
+    def rebound(self, node: str) -> tuple[float, float]:
+        """(rebound velocity [m/s], its time [s]) of ``node``: its velocity when its
+        acceleration first returns to zero after the maximum crush (the separation point of the
+        paper's section 3: relative acceleration zero, separation velocity at its largest).
+        (nan, nan) when the run has no such instant."""
+        times = self.events.get(f"rebound:{node}")
+        _, t_m = self.max_crush(node)
+        if times is not None:
+            for k, t in enumerate(times):
+                if t > t_m:
+                    return float(self.event_data[f"rebound:{node}"][f"{node}.v"][k]), float(t)
+        return float("nan"), float("nan")
 
     def to_dataframe(self):
         """A pandas DataFrame with column ``t`` then every name (pandas must be installed)."""

@@ -60,6 +60,12 @@ def max_crush(target: str, name: str | None = None, terminal: bool = False) -> E
     return Event(name or f"max_crush:{target}", lambda t, s: s.rate(target), -1.0, terminal)
 
 
+def rebound(node: str) -> Event:
+    """Event where ``node``'s acceleration rises through zero: its velocity is at a minimum,
+    i.e. the rebound (separation) velocity when it follows a maximum crush."""
+    return Event(f"rebound:{node}", lambda t, s: s.accel(node), 1.0)
+
+
 def simulate(
     model: Network | ReducedODE,
     t_end: float,
@@ -77,7 +83,8 @@ def simulate(
 
     Output times: ``t_eval`` if given, else a uniform grid of step ``dt`` [s] if given, else
     the solver's own steps.  ``events``: :class:`Event` objects; ``max_crush_of``: node or element
-    names whose maximum crush is located by an event (default: every mass).  ``progress`` is
+    names whose maximum crush is located by an event (default: every mass); for masses the
+    rebound velocity is located too (``Results.rebound``).  ``progress`` is
     called with the current time as the solver advances.
     """
     if not np.isfinite(t_end) or t_end <= 0:
@@ -92,7 +99,9 @@ def simulate(
         t_eval = np.unique(t_eval)
     if max_crush_of is None:
         max_crush_of = [dae.node_names[i] for i in ode.roles.inertial if dae.mass[i] > 0]
-    all_events = [max_crush(n) for n in max_crush_of] + list(events)
+    masses = [dae.node_names[i] for i in ode.roles.inertial if dae.mass[i] > 0]
+    all_events = [max_crush(n) for n in max_crush_of]
+    all_events += [rebound(n) for n in max_crush_of if n in masses] + list(events)
     for ev in all_events:
         Snapshot.check_name(ode, ev)
     wrapped = [_wrap(ode, ev) for ev in all_events]

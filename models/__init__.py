@@ -1,0 +1,1 @@
+"""The bundled model library (YAML files), installed as ``netsim.models``."""

@@ -1,0 +1,237 @@
+"""The ``netsim`` command line.  Every user error is one line on stderr and exit status 2."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+from netsim.errors import NetsimError
+
+EXIT_USAGE = 2
+
+
+def _check_output(path: str | None, force: bool) -> None:
+    if path and Path(path).exists() and not force:
+        raise NetsimError(f"'{path}' exists; pass --force to overwrite it, or choose another name")
+
+
+def _write_atomic(path: str, write: Callable[[str], None]) -> None:
+    """Write through a temporary file so a failed run never leaves a half-written output."""
+    target = Path(path)
+    if not target.parent.exists():
+        raise NetsimError(f"cannot write '{path}': folder '{target.parent}' does not exist")
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=target.suffix)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, target)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _progress(t_end: float):
+    """A tqdm bar over simulated time on a terminal; nothing when piped."""
+    if not sys.stderr.isatty():
+        return None, lambda: None
+    from tqdm import tqdm
+
+    bar = tqdm(total=1000, desc="simulating", unit="‰", leave=False, file=sys.stderr)
+
+    def update(t: float) -> None:
+        n = min(1000, int(1000 * t / t_end))
+        if n > bar.n:
+            bar.update(n - bar.n)
+
+    return update, bar.close
+
+
+# -- simulate -----------------------------------------------------------------------------------
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from netsim import spec
+    from netsim.solve import simulate
+
+    for out in (args.out, args.plot):
+        _check_output(out, args.force)
+    if args.out and Path(args.out).suffix.lower() not in (".csv", ".json"):
+        raise NetsimError(f"--out '{args.out}': write .csv or .json")
+    model = spec.load(args.model)
+    if args.set:
+        model = model.with_overrides(args.set)
+    settings = model.run_settings()
+    for key, value in (("method", args.method), ("rtol", args.rtol), ("atol", args.atol)):
+        if value is not None:
+            settings[key] = value
+    if args.t_end is not None:
+        settings["t_end"] = model.quantity(args.t_end, "s", "--t-end")
+    net = model.network()
+    update, close = _progress(settings["t_end"])
+    try:
+        res = simulate(net, progress=update, **settings)
+    finally:
+        close()
+    print(summary(model.spec.name, net, res))
+    if args.out:
+        writer = res.to_json if args.out.lower().endswith(".json") else res.to_csv
+        _write_atomic(args.out, writer)
+        print(f"wrote {args.out} ({len(res.t)} rows, {len(res.names)} columns)")
+    if args.plot:
+        from netsim.plot import plot_columns
+
+        cols = [f"{m}.{q}" for q in "xva" for m in res.masses]
+        data = {"t": res.t, **res.data}
+        _write_atomic(args.plot, lambda p: plot_columns(data, cols, p, title=model.spec.name))
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def summary(name: str, net, res) -> str:
+    """The table ``netsim simulate`` prints: crush, its time and rebound for every mass."""
+    lines = [
+        f"{name}: {len(net.nodes)} nodes, {len(net.elements)} elements, "
+        f"method {res.info.get('method')}, t_end {res.t[-1]:g} s",
+        f"{'mass':<12}{'max crush [m]':>15}{'at [ms]':>10}{'rebound v [m/s]':>17}{'at [ms]':>10}",
+    ]
+    for m in res.masses:
+        C, t_m = res.max_crush(m)
+        v_r, t_r = res.rebound(m)
+        rb = "-" if math.isnan(v_r) else f"{v_r:.4f}"
+        tr = "-" if math.isnan(t_r) else f"{t_r * 1e3:.2f}"
+        found = f"max_crush:{m}" in res.events and len(res.events[f"max_crush:{m}"])
+        lines.append(
+            f"{m:<12}{C:>15.6f}{t_m * 1e3:>10.2f}{rb:>17}{tr:>10}"
+            + ("" if found else "   (no rebound: largest sampled crush)")
+        )
+    lines.append(f"energy balance error: {res.energy_balance_error:.2e} (relative)")
+    return "\n".join(lines)
+
+
+# -- check ---------------------------------------------------------------------------------------
+def cmd_check(args: argparse.Namespace) -> int:
+    from netsim import paper_check
+
+    table = paper_check.rows()
+    bad = paper_check.failures(table)
+    if args.json:
+        print(json.dumps([r.as_dict() for r in table], indent=2))
+    else:
+        print("Reproduction of the reference paper (lumped-vehicle-impact-2011)")
+        print(paper_check.format_table(table))
+        verdict = "all simulations match their closed forms" if not bad else (
+            f"{len(bad)} simulation(s) depart from their closed forms")
+        print(f"\n{verdict} (tolerance {paper_check.SIM_TOL:g} relative)")
+    return 1 if bad else 0
+
+
+# -- elements, validate, schema, plot ----------------------------------------------------------
+def cmd_elements(args: argparse.Namespace) -> int:
+    from netsim.elements import element_types
+
+    for name, cls in element_types().items():
+        doc = (cls.__doc__ or "").strip().split("\n")[0]
+        print(f"{name}  (ports: {', '.join(cls.ports)})  {doc}")
+        for p in cls.parameters:
+            default = "required" if p.default is None else f"default {p.default:g}"
+            print(f"    {p.name:<8} [{p.unit or '-'}]  {p.description}; {default}")
+    return 0
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    from netsim import spec
+    from netsim.assemble import assemble
+    from netsim.reduce import reduce
+
+    model = spec.load(args.model)
+    model.run_settings()
+    ode = reduce(assemble(model.network()))
+    r, names = ode.roles, ode.dae.node_names
+    roles = ", ".join(
+        f"{label}: {', '.join(names[i] for i in idx)}"
+        for label, idx in (("inertial", r.inertial), ("first-order", r.first_order),
+                           ("algebraic", r.algebraic), ("fixed", r.fixed))
+        if len(idx)
+    )
+    print(f"{args.model}: ok ({len(names)} nodes, {len(ode.y0) - 2} states; {roles})")
+    return 0
+
+
+def cmd_schema(args: argparse.Namespace) -> int:
+    from netsim.spec import json_schema
+
+    print(json.dumps(json_schema(), indent=2))
+    return 0
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from netsim.plot import plot_columns, read_csv
+
+    out = args.out or str(Path(args.results).with_suffix(".png"))
+    _check_output(out, args.force)
+    data = read_csv(args.results)
+    cols = [c.strip() for c in args.y.split(",") if c.strip()]
+    _write_atomic(out, lambda p: plot_columns(data, cols, p, source=args.results))
+    print(f"wrote {out}")
+    return 0
+
+
+# -- entry point ----------------------------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="netsim", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+
+    s = sub.add_parser("simulate", help="run a model file")
+    s.add_argument("model")
+    s.add_argument("--t-end", help="end time, e.g. 0.3 or '300 ms'")
+    s.add_argument("--method", help="auto, exact, LSODA, BDF, Radau, RK45, DOP853")
+    s.add_argument("--rtol", type=float)
+    s.add_argument("--atol", type=float)
+    s.add_argument("--out", help="results file, .csv or .json")
+    s.add_argument("--plot", help="figure file, .png")
+    s.add_argument("--set", nargs="+", metavar="NAME=VALUE", help="override parameters or keys")
+    s.add_argument("--force", action="store_true", help="overwrite existing output files")
+    s.set_defaults(func=cmd_simulate)
+
+    c = sub.add_parser("check", help="reproduce the reference paper's numbers")
+    c.add_argument("--json", action="store_true")
+    c.set_defaults(func=cmd_check)
+
+    e = sub.add_parser("elements", help="list element types with parameters and units")
+    e.set_defaults(func=cmd_elements)
+
+    v = sub.add_parser("validate", help="check a model file without running it")
+    v.add_argument("model")
+    v.set_defaults(func=cmd_validate)
+
+    sc = sub.add_parser("schema", help="print the model file JSON Schema")
+    sc.set_defaults(func=cmd_schema)
+
+    pl = sub.add_parser("plot", help="plot columns of a results CSV")
+    pl.add_argument("results")
+    pl.add_argument("--y", required=True, help="comma-separated columns, e.g. car.x,car.v")
+    pl.add_argument("--out", help="figure file (default: RESULTS.png)")
+    pl.add_argument("--force", action="store_true")
+    pl.set_defaults(func=cmd_plot)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except NetsimError as exc:
+        print(f"netsim: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("netsim: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,100 @@
+"""Figures: time histories with units on the axes, a legend, and the maximum crush marked."""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from netsim.errors import NetsimError
+
+UNITS = {"x": ("position", "m"), "v": ("velocity", "m/s"), "a": ("acceleration", "m/s$^2$"),
+         "f": ("force", "N"), "d": ("deflection", "m")}
+
+
+def read_csv(path: str | Path) -> dict[str, np.ndarray]:
+    """Columns of a results CSV (as written by ``netsim simulate``) by name."""
+    p = Path(path)
+    try:
+        with open(p, newline="") as fh:
+            rows = list(csv.reader(fh))
+    except OSError as exc:
+        raise NetsimError(f"cannot read results: {exc.strerror}", str(p)) from None
+    if len(rows) < 2:
+        raise NetsimError("a results CSV needs a header row and at least one data row", str(p))
+    head = rows[0]
+    try:
+        data = np.array([[float(v) for v in row] for row in rows[1:]])
+    except ValueError as exc:
+        raise NetsimError(f"non-numeric value in results: {exc}", str(p)) from None
+    return {name: data[:, i] for i, name in enumerate(head)}
+
+
+def _figure():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plt.rcParams.update({"font.size": 10, "axes.grid": True, "grid.alpha": 0.3,
+                         "savefig.dpi": 200, "savefig.bbox": "tight"})
+    return plt
+
+
+def plot_columns(
+    data: dict[str, np.ndarray], columns: Sequence[str], out: str | Path, title: str = "",
+    source: str = "",
+) -> None:
+    """One panel per quantity kind (x, v, a, f, d), time in ms, max crush marked on ``.x``."""
+    missing = [c for c in columns if c not in data]
+    if missing:
+        raise NetsimError(
+            f"no column '{missing[0]}' (columns: {', '.join(k for k in data if k != 't')})", source
+        )
+    if "t" not in data:
+        raise NetsimError("results have no 't' column", source)
+    plt = _figure()
+    kinds = list(dict.fromkeys(c.rpartition(".")[2] for c in columns))
+    fig, axes = plt.subplots(len(kinds), 1, figsize=(6.4, 2.6 * len(kinds) + 0.6), sharex=True,
+                             squeeze=False)
+    t_ms = data["t"] * 1e3
+    for ax, kind in zip(axes[:, 0], kinds):
+        what, unit = UNITS.get(kind, (kind, ""))
+        for col in (c for c in columns if c.rpartition(".")[2] == kind):
+            y = data[col]
+            (line,) = ax.plot(t_ms, y, label=col, lw=1.4)
+            if kind == "x" and len(y) > 2:
+                k = int(np.argmax(y))
+                ax.plot(t_ms[k], y[k], "o", color=line.get_color(), ms=5)
+                ax.annotate(f"max {y[k]:.3f} m at {t_ms[k]:.1f} ms", (t_ms[k], y[k]),
+                            textcoords="offset points", xytext=(6, -14), fontsize=8)
+        ax.set_ylabel(f"{what} [{unit}]" if unit else what)
+        ax.legend(loc="best", fontsize=8)
+    axes[-1, 0].set_xlabel("time [ms]")
+    if title:
+        axes[0, 0].set_title(title)
+    fig.savefig(out)
+    plt.close(fig)
+
+
+def overlay(
+    curves: Sequence[tuple[str, np.ndarray, np.ndarray]], out: str | Path, ylabel: str,
+    title: str = "", mark_max: bool = True,
+) -> None:
+    """Several (label, t [s], y) curves on one axis, e.g. the paper's Figs. 13, 14 and 18."""
+    plt = _figure()
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for label, t, y in curves:
+        (line,) = ax.plot(np.asarray(t) * 1e3, y, label=label, lw=1.4)
+        if mark_max and len(y) > 2:
+            k = int(np.argmax(y))
+            ax.plot(t[k] * 1e3, y[k], "o", color=line.get_color(), ms=4)
+    ax.set_xlabel("time [ms]")
+    ax.set_ylabel(ylabel)
+    ax.legend(loc="best", fontsize=8)
+    if title:
+        ax.set_title(title)
+    fig.savefig(out)
+    plt.close(fig)
