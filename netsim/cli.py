@@ -123,8 +123,11 @@ def cmd_check(args: argparse.Namespace) -> int:
     else:
         print("Reproduction of the reference paper (lumped-vehicle-impact-2011)")
         print(paper_check.format_table(table))
-        verdict = "all simulations match their closed forms" if not bad else (
-            f"{len(bad)} simulation(s) depart from their closed forms")
+        verdict = (
+            "all simulations match their closed forms"
+            if not bad
+            else (f"{len(bad)} simulation(s) depart from their closed forms")
+        )
         print(f"\n{verdict} (tolerance {paper_check.SIM_TOL:g} relative)")
     return 1 if bad else 0
 
@@ -153,8 +156,12 @@ def cmd_validate(args: argparse.Namespace) -> int:
     r, names = ode.roles, ode.dae.node_names
     roles = ", ".join(
         f"{label}: {', '.join(names[i] for i in idx)}"
-        for label, idx in (("inertial", r.inertial), ("first-order", r.first_order),
-                           ("algebraic", r.algebraic), ("fixed", r.fixed))
+        for label, idx in (
+            ("inertial", r.inertial),
+            ("first-order", r.first_order),
+            ("algebraic", r.algebraic),
+            ("fixed", r.fixed),
+        )
         if len(idx)
     )
     print(f"{args.model}: ok ({len(names)} nodes, {len(ode.y0) - 2} states; {roles})")

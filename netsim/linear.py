@@ -10,11 +10,11 @@ integrals involving the matrix exponential", IEEE TAC 23, 1978).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import functools
+from collections.abc import Callable
 
 import numpy as np
 import scipy.linalg
-from scipy.optimize import brentq
 
 from netsim.reduce import ReducedODE
 
@@ -75,18 +75,13 @@ def _power_forms(ode: ReducedODE, n: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def solve_exact(
-    ode: ReducedODE,
-    t_end: float,
-    t_eval: Sequence[float] | None,
-    events: Sequence[Callable],
-    n_grid: int = 2000,
-) -> tuple[np.ndarray, np.ndarray, list[np.ndarray], list[np.ndarray]]:
-    """Exact states at the output times, and event crossings.
+    ode: ReducedODE, t_end: float, n_grid: int = 2000
+) -> tuple[np.ndarray, np.ndarray, Callable[[float], np.ndarray]]:
+    """The exact flow on a uniform grid of ``n_grid`` steps, and a dense solution.
 
-    Returns ``(t, Y, t_events, y_events)`` in the layout of ``solve_ivp``: ``Y`` has a column per
-    output time (motion states, then the two energy quadratures).  Events (callables with
-    ``direction`` and ``terminal`` attributes, as for solve_ivp) are searched on a uniform grid of
-    ``n_grid`` intervals plus the output times and located by Brent's method on the exact flow.
+    Returns ``(t, Y, dense)``: ``Y`` has a column per grid time in the layout of ``ode.y0``
+    (motion states, then the dissipated energy and the work of sources); ``dense(t)`` gives
+    the exact state at any ``t`` in [0, t_end] from the grid point below it.
     """
     n = ode.n_motion
     J, b = state_space(ode)
@@ -94,84 +89,45 @@ def solve_exact(
     Jh[:n, :n] = J
     Jh[:n, n] = b
     Qd, Qs = _power_forms(ode, n)
-    out_t = np.linspace(0.0, t_end, 1001) if t_eval is None else np.asarray(t_eval, dtype=float)
-    grid = np.unique(np.concatenate([np.linspace(0.0, t_end, n_grid + 1), out_t]))
-    cache: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+    size = n + 1
 
-    def step(h: float):
-        key = float(f"{h:.14e}")
-        if key not in cache:
-            size = n + 1
-            # Van Loan: expm([[-Jh^T, Q], [0, Jh]] h) = [[., F12], [0, F22]], integral = F22^T F12
-            big = np.zeros((2 * size, 2 * size))
-            big[:size, :size] = -Jh.T
-            big[size:, size:] = Jh
-            big[:size, size:] = Qd
-            Ed = scipy.linalg.expm(big * h)
-            big[:size, size:] = Qs
-            Es = scipy.linalg.expm(big * h)
-            Phi = Ed[size:, size:]
-            cache[key] = (Phi, Phi.T @ Ed[:size, size:], Phi.T @ Es[:size, size:])
-        return cache[key]
+    @functools.lru_cache(maxsize=64)
+    def step(h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        # Van Loan: expm([[-Jh^T, Q], [0, Jh]] h) = [[., F12], [0, F22]]; integral = F22^T F12
+        big = np.zeros((2 * size, 2 * size))
+        big[:size, :size] = -Jh.T
+        big[size:, size:] = Jh
+        big[:size, size:] = Qd
+        Ed = scipy.linalg.expm(big * h)
+        big[:size, size:] = Qs
+        Es = scipy.linalg.expm(big * h)
+        Phi = Ed[size:, size:]
+        return Phi, Phi.T @ Ed[:size, size:], Phi.T @ Es[:size, size:]
 
-    def full(w: np.ndarray, diss: float, work: float) -> np.ndarray:
-        y = np.zeros(len(ode.y0))
+    grid = np.linspace(0.0, t_end, n_grid + 1)
+    Phi, Gd, Gs = step(float(grid[1] - grid[0]))
+    W = np.empty((size, len(grid)))
+    E = np.zeros((2, len(grid)))
+    W[:, 0] = np.concatenate([ode.y0[:n], [1.0]])
+    for k in range(1, len(grid)):
+        w = W[:, k - 1]
+        E[0, k] = E[0, k - 1] + w @ Gd @ w
+        E[1, k] = E[1, k - 1] + w @ Gs @ w
+        W[:, k] = Phi @ w
+
+    def to_y(w: np.ndarray, e: np.ndarray) -> np.ndarray:
+        y = np.zeros((len(ode.y0),) + w.shape[1:])
         y[:n] = w[:n]
-        y[-2], y[-1] = diss, work
+        y[-2:] = e
         return y
 
-    w = np.concatenate([ode.y0[:n], [1.0]])
-    diss = work = 0.0
-    states = [full(w, diss, work)]
-    t_ev: list[list[float]] = [[] for _ in events]
-    y_ev: list[list[np.ndarray]] = [[] for _ in events]
-    g_prev = [ev(0.0, states[0]) for ev in events]
-    stop_at = None
-    for k in range(1, len(grid)):
-        h = grid[k] - grid[k - 1]
-        Phi, Gd, Gs = step(h)
-        w_left, d_left, s_left = w, diss, work
-        diss += float(w @ Gd @ w)
-        work += float(w @ Gs @ w)
-        w = Phi @ w
-        y = full(w, diss, work)
-        states.append(y)
-        for j, ev in enumerate(events):
-            g_now = ev(grid[k], y)
-            crossed = (
-                (g_prev[j] < 0 <= g_now)
-                if ev.direction > 0
-                else ((g_prev[j] > 0 >= g_now) if ev.direction < 0 else (g_prev[j] * g_now < 0))
-            )
-            if crossed and g_prev[j] != 0:
+    def dense(t: float) -> np.ndarray:
+        k = int(min(max(np.searchsorted(grid, t, side="right") - 1, 0), len(grid) - 2))
+        tau = float(t - grid[k])
+        if tau == 0.0:
+            return to_y(W[:, k], E[:, k])
+        P, D, S = step(tau)
+        w = W[:, k]
+        return to_y(P @ w, E[:, k] + np.array([w @ D @ w, w @ S @ w]))
 
-                def along(tau, ev=ev, wl=w_left, t0=grid[k - 1]):
-                    return ev(t0 + tau, full(scipy.linalg.expm(Jh * tau) @ wl, 0.0, 0.0))
-
-                tau = brentq(along, 0.0, h, xtol=1e-15, rtol=1e-13)
-                Phi_t, Gd_t, Gs_t = step(tau)
-                t_ev[j].append(grid[k - 1] + tau)
-                y_ev[j].append(
-                    full(
-                        Phi_t @ w_left,
-                        d_left + float(w_left @ Gd_t @ w_left),
-                        s_left + float(w_left @ Gs_t @ w_left),
-                    )
-                )
-                if ev.terminal:
-                    stop_at = grid[k - 1] + tau
-            g_prev[j] = g_now
-        if stop_at is not None:
-            break
-    Y = np.array(states).T
-    keep = np.isin(grid[: Y.shape[1]], out_t)
-    t_out, Y_out = grid[: Y.shape[1]][keep], Y[:, keep]
-    if stop_at is not None:
-        mask = t_out <= stop_at
-        t_out, Y_out = t_out[mask], Y_out[:, mask]
-    return (
-        t_out,
-        Y_out,
-        [np.array(t) for t in t_ev],
-        [np.array(y).reshape(len(y), len(ode.y0)) for y in y_ev],
-    )
+    return grid, to_y(W, E), dense

@@ -77,9 +77,17 @@ def _c(net) -> float:
 
 def rows() -> list[Row]:
     out: list[Row] = [
-        Row("V0", "all filtered-data models (sec. 2)", "m/s", V, 35 / 3.6, None, 2,
+        Row(
+            "V0",
+            "all filtered-data models (sec. 2)",
+            "m/s",
+            V,
+            35 / 3.6,
+            None,
+            2,
             "the paper writes 9.86 m/s = 35 km/h; 35 km/h is 9.72 m/s and 9.86 m/s is 35.5 km/h; "
-            "netsim uses the 9.86 m/s the paper computes with"),
+            "netsim uses the 9.86 m/s the paper computes with",
+        ),
     ]
     # Section 3, Table 1: Kelvin model from the raw pulse, f = 2.9375 Hz, zeta = 0.1.
     net, res = _run("kelvin-raw")
@@ -101,8 +109,16 @@ def rows() -> list[Row]:
     Cs, ts = res.max_crush("car")
     out += [
         Row("zeta", mname, "-", None, cf.kelvin_zeta(k, c, M), None, 2),
-        Row("max crush", mname, "m", 0.43, C, Cs, 2,
-            "paper's k, c and V0 = 9.86 m/s give 44.7 cm, not the printed 43 cm"),
+        Row(
+            "max crush",
+            mname,
+            "m",
+            0.43,
+            C,
+            Cs,
+            2,
+            "paper's k, c and V0 = 9.86 m/s give 44.7 cm, not the printed 43 cm",
+        ),
         Row("t max crush", mname, "s", 0.076, t_m, ts, 3),
     ]
     # Section 5.2, Table 3: spring-mass model, k from C = 0.52 m and V = 9.86 m/s (Eq. 7).
@@ -123,14 +139,29 @@ def rows() -> list[Row]:
     mname = "Maxwell, c = c* (sec. 7.1)"
     k_cf, cstar_cf = cf.maxwell_transition_from_omega(37.52, M)
     out += [
-        Row("omega", mname, "rad/s", 37.52, cf.maxwell_transition_omega(0.52, V), None, 2,
+        Row(
+            "omega",
+            mname,
+            "rad/s",
+            37.52,
+            cf.maxwell_transition_omega(0.52, V),
+            None,
+            2,
             "Eq. (18) tends to 2V/omega, so C = 0.52 m gives 37.92 rad/s; the paper's k uses "
-            "37.52 (and prints it as 37.24^2)"),
+            "37.52 (and prints it as 37.24^2)",
+        ),
         Row("k", mname, "N/m", 1228966, k_cf, None),
         Row("c*", mname, "N*s/m", 16377, cstar_cf, None),
-        Row("final crush (Eq. 17)", mname, "m", 0.52, cf.maxwell_final_crush(V, M, c),
-            float(res["car.x"][-1]), 2,
-            "with omega = 37.52 rad/s the asymptote is 52.6 cm; 52 cm needs 37.92 rad/s"),
+        Row(
+            "final crush (Eq. 17)",
+            mname,
+            "m",
+            0.52,
+            cf.maxwell_final_crush(V, M, c),
+            float(res["car.x"][-1]),
+            2,
+            "with omega = 37.52 rad/s the asymptote is 52.6 cm; 52 cm needs 37.92 rad/s",
+        ),
     ]
     # Section 7.2: complete Maxwell model from the fitted roots a = -14.79, b = 21.06.
     net, res = _run("maxwell")
@@ -141,8 +172,16 @@ def rows() -> list[Row]:
     Cs, ts = res.max_crush("car")
     out += [
         Row("c", mname, "N*s/m", 19546, c_cf, None),
-        Row("k", mname, "N/m", 578171, k_cf, None, 0,
-            "the paper multiplies -2a by the rounded c = 19546; the exact c gives 578160"),
+        Row(
+            "k",
+            mname,
+            "N/m",
+            578171,
+            k_cf,
+            None,
+            0,
+            "the paper multiplies -2a by the rounded c = 19546; the exact c gives 578160",
+        ),
         Row("max crush", mname, "m", 0.52, C, Cs, 2),
         Row("t max crush", mname, "s", 0.104, t_m, ts, 3),
         Row("final crush (Eq. 17)", mname, "m", None, cf.maxwell_final_crush(V, M, c), None, 2),
@@ -176,8 +215,16 @@ def format_table(table: list[Row]) -> str:
             return "inf"
         return f"{x:,.{max(dec + 3, 0)}f}" if abs(x) < 100 else f"{x:,.1f}"
 
-    head = ("model", "quantity", "unit", "paper", "closed form", "simulated", "sim. rel. err",
-            "paper vs formula")
+    head = (
+        "model",
+        "quantity",
+        "unit",
+        "paper",
+        "closed form",
+        "simulated",
+        "sim. rel. err",
+        "paper vs formula",
+    )
     lines = [head]
     noted = [r for r in table if r.note]
     for r in table:
@@ -185,8 +232,18 @@ def format_table(table: list[Row]) -> str:
         agree = {None: "", True: "ok", False: "DIFFERS"}[r.paper_agrees] + mark
         err = "-" if r.sim_error is None else f"{r.sim_error:.1e}"
         paper = "-" if r.paper is None else f"{r.paper:,.{r.decimals}f}"
-        lines.append((r.model, r.quantity, r.unit, paper, num(r.closed_form, r.decimals),
-                      num(r.simulated, r.decimals), err, agree))
+        lines.append(
+            (
+                r.model,
+                r.quantity,
+                r.unit,
+                paper,
+                num(r.closed_form, r.decimals),
+                num(r.simulated, r.decimals),
+                err,
+                agree,
+            )
+        )
     widths = [max(len(str(row[i])) for row in lines) for i in range(len(head))]
     text = ["  ".join(str(c).ljust(w) for c, w in zip(row, widths)).rstrip() for row in lines]
     text.insert(1, "  ".join("-" * w for w in widths))

@@ -10,8 +10,13 @@ import numpy as np
 
 from netsim.errors import NetsimError
 
-UNITS = {"x": ("position", "m"), "v": ("velocity", "m/s"), "a": ("acceleration", "m/s$^2$"),
-         "f": ("force", "N"), "d": ("deflection", "m")}
+UNITS = {
+    "x": ("position", "m"),
+    "v": ("velocity", "m/s"),
+    "a": ("acceleration", "m/s$^2$"),
+    "f": ("force", "N"),
+    "d": ("deflection", "m"),
+}
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:
@@ -38,13 +43,23 @@ def _figure():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    plt.rcParams.update({"font.size": 10, "axes.grid": True, "grid.alpha": 0.3,
-                         "savefig.dpi": 200, "savefig.bbox": "tight"})
+    plt.rcParams.update(
+        {
+            "font.size": 10,
+            "axes.grid": True,
+            "grid.alpha": 0.3,
+            "savefig.dpi": 200,
+            "savefig.bbox": "tight",
+        }
+    )
     return plt
 
 
 def plot_columns(
-    data: dict[str, np.ndarray], columns: Sequence[str], out: str | Path, title: str = "",
+    data: dict[str, np.ndarray],
+    columns: Sequence[str],
+    out: str | Path,
+    title: str = "",
     source: str = "",
 ) -> None:
     """One panel per quantity kind (x, v, a, f, d), time in ms, max crush marked on ``.x``."""
@@ -57,8 +72,9 @@ def plot_columns(
         raise NetsimError("results have no 't' column", source)
     plt = _figure()
     kinds = list(dict.fromkeys(c.rpartition(".")[2] for c in columns))
-    fig, axes = plt.subplots(len(kinds), 1, figsize=(6.4, 2.6 * len(kinds) + 0.6), sharex=True,
-                             squeeze=False)
+    fig, axes = plt.subplots(
+        len(kinds), 1, figsize=(6.4, 2.6 * len(kinds) + 0.6), sharex=True, squeeze=False
+    )
     t_ms = data["t"] * 1e3
     for ax, kind in zip(axes[:, 0], kinds):
         what, unit = UNITS.get(kind, (kind, ""))
@@ -68,8 +84,13 @@ def plot_columns(
             if kind == "x" and len(y) > 2:
                 k = int(np.argmax(y))
                 ax.plot(t_ms[k], y[k], "o", color=line.get_color(), ms=5)
-                ax.annotate(f"max {y[k]:.3f} m at {t_ms[k]:.1f} ms", (t_ms[k], y[k]),
-                            textcoords="offset points", xytext=(6, -14), fontsize=8)
+                ax.annotate(
+                    f"max {y[k]:.3f} m at {t_ms[k]:.1f} ms",
+                    (t_ms[k], y[k]),
+                    textcoords="offset points",
+                    xytext=(6, -14),
+                    fontsize=8,
+                )
         ax.set_ylabel(f"{what} [{unit}]" if unit else what)
         ax.legend(loc="best", fontsize=8)
     axes[-1, 0].set_xlabel("time [ms]")
@@ -80,8 +101,11 @@ def plot_columns(
 
 
 def overlay(
-    curves: Sequence[tuple[str, np.ndarray, np.ndarray]], out: str | Path, ylabel: str,
-    title: str = "", mark_max: bool = True,
+    curves: Sequence[tuple[str, np.ndarray, np.ndarray]],
+    out: str | Path,
+    ylabel: str,
+    title: str = "",
+    mark_max: bool = True,
 ) -> None:
     """Several (label, t [s], y) curves on one axis, e.g. the paper's Figs. 13, 14 and 18."""
     plt = _figure()

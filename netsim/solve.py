@@ -24,6 +24,7 @@ from scipy.integrate import solve_ivp
 
 from netsim.assemble import assemble
 from netsim.errors import NetsimError, SolverError
+from netsim.events import locate
 from netsim.linear import fastest_rate, is_lti, solve_exact
 from netsim.network import Network
 from netsim.reduce import ReducedODE, reduce
@@ -33,6 +34,7 @@ DEFAULT_RTOL = 1e-9
 DEFAULT_ATOL = 1e-12
 AUTO_DENSE_LIMIT = 400
 AUTO_STIFF_LIMIT = 5000.0
+DIVERGED = 1e30  # no lumped crash model moves 1e30 m: past this the run has blown up
 METHODS = ("auto", "exact", "LSODA", "BDF", "Radau", "RK45", "RK23", "DOP853")
 
 
@@ -100,11 +102,11 @@ def simulate(
     if max_crush_of is None:
         max_crush_of = [dae.node_names[i] for i in ode.roles.inertial if dae.mass[i] > 0]
     masses = [dae.node_names[i] for i in ode.roles.inertial if dae.mass[i] > 0]
-    all_events = [max_crush(n) for n in max_crush_of]
-    all_events += [rebound(n) for n in max_crush_of if n in masses] + list(events)
-    for ev in all_events:
+    # Maximum crush and rebound are located after the run on the dense solution (see
+    # netsim.events); user events go to solve_ivp, which can stop the run at them.
+    found = [max_crush(n) for n in max_crush_of] + [rebound(n) for n in max_crush_of if n in masses]
+    for ev in [*found, *events]:
         Snapshot.check_name(ode, ev)
-    wrapped = [_wrap(ode, ev) for ev in all_events]
     if isinstance(method, str) and method not in METHODS:
         raise NetsimError(f"unknown method '{method}' (choose from {', '.join(METHODS)})")
     for label, tol in (("rtol", rtol), ("atol", atol)):
@@ -113,39 +115,87 @@ def simulate(
     if method == "auto":
         method = _auto_method(ode, t_end)
     if method == "exact":
-        if not is_lti(ode):
-            raise NetsimError(
-                "method 'exact' needs a linear, time-invariant network (no nonlinear elements, "
-                "internal states or time-varying sources); use a solve_ivp method"
-            )
-        t, Y, te, ye = solve_exact(ode, t_end, t_eval, wrapped)
-        ev = {e.name: (a, b) for e, a, b in zip(all_events, te, ye)}
-        return Results.from_solution(ode, t, Y, ev, method="exact", rtol=0.0, atol=0.0)
+        t_grid, Y_grid, dense, ev = _run_exact(ode, t_end, events)
+    else:
+        t_grid, Y_grid, dense, ev = _run_ivp(ode, t_end, method, rtol, atol, events, progress)
+    t_stop = t_grid[-1]
+    for e in found:
+        times = locate(_bare(ode, e), e.direction, t_grid, Y_grid, dense)
+        ev[e.name] = _at(dense, times, len(ode.y0))
+    if t_eval is None:
+        t_out, Y_out = t_grid, Y_grid
+    else:
+        t_out = np.asarray(t_eval, dtype=float)
+        t_out = t_out[t_out <= t_stop]
+        Y_out = np.column_stack([dense(t) for t in t_out]) if len(t_out) else Y_grid[:, :0]
+    info = {"method": str(method), "rtol": rtol, "atol": atol}
+    if method == "exact":
+        info.update(rtol=0.0, atol=0.0)
+    return Results.from_solution(ode, t_out, Y_out, ev, **info)
+
+
+def _run_exact(ode: ReducedODE, t_end: float, events: Sequence[Event]):
+    if not is_lti(ode):
+        raise NetsimError(
+            "method 'exact' needs a linear, time-invariant network (no nonlinear elements, "
+            "internal states or time-varying sources); use a solve_ivp method"
+        )
+    t_grid, Y_grid, dense = solve_exact(ode, t_end)
+    ev = {}
+    stop = t_end
+    for e in events:
+        times = locate(_bare(ode, e), e.direction, t_grid, Y_grid, dense)
+        if e.terminal and times:
+            times = times[:1]
+            stop = min(stop, times[0])
+        ev[e.name] = _at(dense, times, len(ode.y0))
+    if stop < t_end:
+        keep = t_grid < stop
+        t_grid = np.append(t_grid[keep], stop)
+        Y_grid = np.column_stack([Y_grid[:, keep], dense(stop)])
+    return t_grid, Y_grid, dense, ev
+
+
+def _run_ivp(ode, t_end, method, rtol, atol, events, progress):
     options: dict = {}
-    implicit = method in ("LSODA", "BDF", "Radau")
-    if implicit and ode.has_jacobian:
+    if method in ("LSODA", "BDF", "Radau") and ode.has_jacobian:
         if method == "LSODA":
             options["jac"] = lambda t, y: ode.jac(t, y).toarray()
         else:
             options["jac"] = ode.jac
-    fun = ode.rhs
-    if progress is not None:
+    diverged: list[float] = []
 
-        def fun(t, y, _rhs=ode.rhs):
+    def fun(t, y):
+        if diverged:
+            return np.zeros_like(y)
+        dy = ode.rhs(t, y)
+        # A diverging run can stall LSODA inside its Fortran loop (an exception raised here
+        # does not reach it): freeze the state instead, and report once solve_ivp returns.
+        if not (np.all(np.isfinite(dy)) and np.max(np.abs(y), initial=0.0) < DIVERGED):
+            diverged.append(t)
+            return np.zeros_like(y)
+        if progress is not None:
             progress(t)
-            return _rhs(t, y)
+        return dy
 
+    wrapped = [_wrap(ode, e) for e in events]
     sol = solve_ivp(
         fun,
         (0.0, t_end),
         ode.y0,
         method=method,
-        t_eval=t_eval,
         rtol=rtol,
         atol=atol,
         events=wrapped or None,
+        dense_output=True,
         **options,
     )
+    if diverged:
+        raise SolverError(
+            f"the solution diverged at t = {diverged[0]:.6g} s (|state| beyond {DIVERGED:g}); "
+            "check the elements' laws and parameters for a force that grows without bound, "
+            "or try --method Radau"
+        )
     if sol.status < 0:
         raise SolverError(
             f"the solver ({method}) failed at t = {sol.t[-1]:.6g} s: {sol.message}; try "
@@ -156,8 +206,17 @@ def simulate(
             f"the solution became non-finite ({method}); check for zero or negative parameters, "
             "or try --method Radau"
         )
-    ev = {e.name: (te, ye) for e, te, ye in zip(all_events, sol.t_events or [], sol.y_events or [])}
-    return Results.from_solution(ode, sol.t, sol.y, ev, method=str(method), rtol=rtol, atol=atol)
+    ev = {e.name: (te, ye) for e, te, ye in zip(events, sol.t_events or [], sol.y_events or [])}
+    return sol.t, sol.y, sol.sol, ev
+
+
+def _at(dense, times: list[float], n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(times, states as rows), the layout of solve_ivp's t_events / y_events."""
+    return np.asarray(times, dtype=float), np.array([dense(t) for t in times]).reshape(-1, n)
+
+
+def _bare(ode: ReducedODE, ev: Event) -> Callable[[float, np.ndarray], float]:
+    return lambda t, y: ev.function(t, Snapshot(ode, t, y))
 
 
 def _auto_method(ode: ReducedODE, t_end: float) -> str:
@@ -169,8 +228,14 @@ def _auto_method(ode: ReducedODE, t_end: float) -> str:
 
 
 def _wrap(ode: ReducedODE, ev: Event):
+    # An event function that is exactly zero at t = 0 (a mass starting with zero acceleration)
+    # is nudged to the side it moves away to, so the start is not taken for a crossing; solve_ivp
+    # would otherwise bracket a root between two values of one sign and fail.
     def f(t, y):
-        return ev.function(t, Snapshot(ode, t, y))
+        g = ev.function(t, Snapshot(ode, t, y))
+        if g == 0.0 and t == 0.0 and ev.direction:
+            return 1e-300 * ev.direction
+        return g
 
     f.direction = ev.direction
     f.terminal = ev.terminal

@@ -71,16 +71,24 @@ def _port_field(port: str) -> str:
     return f"{port}_" if keyword.iskeyword(port) else port
 
 
-@functools.cache
 def element_spec_models() -> dict[str, type[BaseModel]]:
     """One pydantic model per registered element type, generated from its declaration."""
+    return _spec_models(tuple(element_types().items()))
+
+
+@functools.cache
+def _spec_models(types: tuple) -> dict[str, type[BaseModel]]:
+    # keyed on the registry's content, so a type registered later gets its model too
     models = {}
-    for name, cls in element_types().items():
+    for name, cls in types:
         fields: dict[str, Any] = {
             "type": (Literal[name], Field(description=(cls.__doc__ or "").strip().split("\n")[0]))
         }
         for port in cls.ports:
-            fields[_port_field(port)] = (str, Field(alias=port, description=f"node on port '{port}'"))
+            fields[_port_field(port)] = (
+                str,
+                Field(alias=port, description=f"node on port '{port}'"),
+            )
         for p in cls.parameters:
             desc = f"{p.description} [{p.unit or '-'}]"
             default = ... if p.default is None else p.default
@@ -93,10 +101,13 @@ def element_spec_models() -> dict[str, type[BaseModel]]:
     return models
 
 
-@functools.cache
 def model_spec_class() -> type[BaseModel]:
     """The pydantic model of a whole model file (depends on the registered element types)."""
-    union = tuple(element_spec_models().values())
+    return _model_class(tuple(element_spec_models().values()))
+
+
+@functools.cache
+def _model_class(union: tuple) -> type[BaseModel]:
     element = union[0] if len(union) == 1 else Annotated[_union(union), Field(discriminator="type")]
     return create_model(
         "ModelSpec",
@@ -134,7 +145,9 @@ def _line_map(text: str, source: str) -> dict[tuple, int]:
         mark = getattr(exc, "problem_mark", None)
         where = f"{source}:{mark.line + 1}" if mark else source
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise NetsimError(f"YAML syntax error: {problem} (check indentation and quoting)", where) from None
+        raise NetsimError(
+            f"YAML syntax error: {problem} (check indentation and quoting)", where
+        ) from None
     lines: dict[tuple, int] = {}
 
     def walk(node, path):
@@ -188,9 +201,14 @@ class Model:
         except NetsimError as exc:
             if isinstance(value, str) and value.strip().isidentifier():
                 close = difflib.get_close_matches(value.strip(), list(params), n=1)
-                hint = f"did you mean '{close[0]}'?" if close else (
-                    f"declare it under parameters (known: {', '.join(params) or 'none'})")
-                raise NetsimError(f"unknown parameter '{value}' ({hint})", self.where(*path)) from None
+                hint = (
+                    f"did you mean '{close[0]}'?"
+                    if close
+                    else (f"declare it under parameters (known: {', '.join(params) or 'none'})")
+                )
+                raise NetsimError(
+                    f"unknown parameter '{value}' ({hint})", self.where(*path)
+                ) from None
             raise exc.located(self.where(*path)) from None
 
     # -- building -------------------------------------------------------------------------------
@@ -201,7 +219,11 @@ class Model:
         types = element_types()
         for name, node in spec.nodes.items():
             try:
-                mass = 0.0 if node.mass is None else self.quantity(node.mass, "kg", "nodes", name, "mass")
+                mass = (
+                    0.0
+                    if node.mass is None
+                    else self.quantity(node.mass, "kg", "nodes", name, "mass")
+                )
                 x0 = None if node.x0 is None else self.quantity(node.x0, "m", "nodes", name, "x0")
                 v0 = None if node.v0 is None else self.quantity(node.v0, "m/s", "nodes", name, "v0")
                 if node.mass is not None and not mass > 0:
@@ -210,7 +232,9 @@ class Model:
                     )
                 net.node(name, mass=mass, fixed=node.fixed, x0=x0, v0=v0)
             except NetsimError as exc:
-                raise exc if exc.where else NetsimError(exc.message, self.where("nodes", name))
+                if exc.where:
+                    raise
+                raise NetsimError(exc.message, self.where("nodes", name)) from None
         for name, el in spec.elements.items():
             cls = types[el.type]
             ports = [getattr(el, _port_field(p)) for p in cls.ports]
@@ -292,7 +316,12 @@ def _describe_error(err: dict[str, Any], data: dict[str, Any]) -> tuple[tuple, s
     loc = list(err["loc"])
     kind = err["type"]
     # drop the discriminator tag pydantic inserts after elements.NAME
-    if len(loc) >= 3 and loc[0] == "elements" and isinstance(loc[2], str) and loc[2] in element_types():
+    if (
+        len(loc) >= 3
+        and loc[0] == "elements"
+        and isinstance(loc[2], str)
+        and loc[2] in element_types()
+    ):
         el_type = loc.pop(2)
     else:
         el_type = None
@@ -329,12 +358,26 @@ def _describe_error(err: dict[str, Any], data: dict[str, Any]) -> tuple[tuple, s
 def from_dict(data: Any, source: str = "<model>", lines: dict[tuple, int] | None = None) -> Model:
     """Validate a parsed model file; errors name ``source:line key.path``."""
     if not isinstance(data, dict):
-        raise NetsimError("a model file must be a mapping with name, nodes, elements, simulate", source)
+        raise NetsimError(
+            "a model file must be a mapping with name, nodes, elements, simulate", source
+        )
     try:
         spec = model_spec_class().model_validate(data)
     except ValidationError as exc:
-        err = exc.errors()[0]
+        # An unknown key is usually a misspelt required one: report it first, with the hint.
+        errors = exc.errors()
+        rank = {"union_tag_invalid": 0, "extra_forbidden": 1}
+        err = min(errors, key=lambda e: rank.get(e["type"], 2))
         path, message = _describe_error(err, data)
+        if err["type"] == "extra_forbidden":
+            missing = [
+                str(e["loc"][-1])
+                for e in errors
+                if e["type"] == "missing" and e["loc"][:-1] == err["loc"][:-1]
+            ]
+            close = difflib.get_close_matches(str(err["loc"][-1]), missing, n=1)
+            if close:
+                message += f"; did you mean '{close[0]}'?"
         model = Model(None, source, lines)  # type: ignore[arg-type]
         raise NetsimError(message, model.where(*path)) from None
     names = set(spec.nodes)
@@ -381,13 +424,20 @@ def from_network(net: Network, t_end: float, dt: float | None = None) -> Model:
         d.update(dict(zip(el.type.ports, el.nodes)))
         for k, v in el.params.items():
             if callable(v):
-                raise NetsimError(f"element '{el.name}': a function of time cannot be written to YAML")
+                raise NetsimError(
+                    f"element '{el.name}': a function of time cannot be written to YAML"
+                )
             d[k] = v
         elements[el.name] = d
     sim: dict[str, Any] = {"t_end": t_end}
     if dt is not None:
         sim["dt"] = dt
     return from_dict(
-        {"name": net.name, "description": net.description, "nodes": nodes, "elements": elements,
-         "simulate": sim}
+        {
+            "name": net.name,
+            "description": net.description,
+            "nodes": nodes,
+            "elements": elements,
+            "simulate": sim,
+        }
     )

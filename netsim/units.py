@@ -32,6 +32,10 @@ def to_si(value: Any, unit: str) -> float:
         return float(value)
     if not isinstance(value, str):
         raise NetsimError(f"expected a number or a quantity such as '10 {unit}', got {value!r}")
+    try:
+        return float(value)  # YAML 1.1 reads "1e5" as a string: a bare number is SI
+    except ValueError:
+        pass
     ureg = registry()
     try:
         q = ureg.Quantity(value.strip())
