@@ -4,7 +4,9 @@ solve_ivp's own event search brackets each root between the step's two end value
 searches the interpolant; a function that hovers at round-off level around zero (the
 acceleration of a mass the crash wave has not reached yet) makes those disagree and the search
 fail.  Here a sign only counts once |g| exceeds a noise floor (``NOISE`` times its largest value
-over the run), and the bracket is refined with Brent's method on the dense solution.
+over the run), and the bracket is refined by bisection on the dense solution down to
+``XTOL`` of the step (bisection, not Brent: it needs no derivative smoothness and no scipy.optimize
+import, and 50 halvings cost a few milliseconds).
 """
 
 from __future__ import annotations
@@ -12,9 +14,25 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from scipy.optimize import brentq
 
 NOISE = 1e-9
+XTOL = 1e-15
+
+
+def bisect(f: Callable[[float], float], a: float, b: float) -> float:
+    """A root of f in [a, b] where f(a) and f(b) have opposite signs."""
+    fa = f(a)
+    width = b - a
+    while b - a > XTOL * max(width, abs(b)):
+        mid = 0.5 * (a + b)
+        fm = f(mid)
+        if fm == 0.0:
+            return mid
+        if (fm > 0) == (fa > 0):
+            a, fa = mid, fm
+        else:
+            b = mid
+    return 0.5 * (a + b)
 
 
 def locate(
@@ -41,7 +59,7 @@ def locate(
             a, b = t_grid[last_k], t_grid[k]
             fa, fb = g(a, dense(a)), g(b, dense(b))
             if fa * fb < 0:
-                roots.append(brentq(lambda t: g(t, dense(t)), a, b, xtol=1e-14, rtol=1e-12))
+                roots.append(bisect(lambda t: g(t, dense(t)), a, b))
             else:  # the interpolant disagrees with the step values: keep the nearer end
                 roots.append(b if abs(fb) < abs(fa) else a)
         last_k, last_sign = k, sign

@@ -77,11 +77,12 @@ def _power_forms(ode: ReducedODE, n: int) -> tuple[np.ndarray, np.ndarray]:
 def solve_exact(
     ode: ReducedODE, t_end: float, n_grid: int = 2000
 ) -> tuple[np.ndarray, np.ndarray, Callable[[float], np.ndarray]]:
-    """The exact flow on a uniform grid of ``n_grid`` steps, and a dense solution.
+    """The exact flow on a uniform grid of ``n_grid`` steps over [0, t_end], and a dense solution.
 
     Returns ``(t, Y, dense)``: ``Y`` has a column per grid time in the layout of ``ode.y0``
     (motion states, then the dissipated energy and the work of sources); ``dense(t)`` gives
-    the exact state at any ``t`` in [0, t_end] from the grid point below it.
+    the exact state at any ``t`` in [0, t_end] from the grid point below it.  One step's
+    propagator serves the whole grid, so a grid point costs two small matrix products.
     """
     n = ode.n_motion
     J, b = state_space(ode)

@@ -3,13 +3,15 @@
 Defaults (documented in the README): ``method="auto"``, ``rtol=1e-9``, ``atol=1e-12`` (on
 positions [m], velocities [m/s] and energies [J] alike).  ``auto`` picks
 
-* ``LSODA`` for networks of up to ``AUTO_DENSE_LIMIT`` states: it switches by itself between a
-  non-stiff Adams method and a stiff BDF method (given the analytic Jacobian);
-* ``BDF`` with the analytic *sparse* Jacobian for larger networks (LSODA takes only dense ones);
-* ``exact`` (the matrix exponential of :mod:`netsim.linear`) for a linear time-invariant network
-  whose fastest mode turns more than ``AUTO_STIFF_LIMIT`` radians over the run: such a mode
-  (a 1 g mass between 1e6 N/m springs) would cost any time-stepper tens of thousands of steps
-  to follow, and the exact flow costs a few hundred matrix products.
+* ``exact`` for a linear time-invariant network of up to ``AUTO_EXACT_LIMIT`` motion states
+  (every model of the paper): the matrix exponential of :mod:`netsim.linear`, exact to
+  round-off whatever the stiffness (a 1 g mass between 1e6 N/m springs costs it nothing, and
+  would cost a time-stepper tens of thousands of steps);
+* ``LSODA`` through ``solve_ivp`` for any other network of up to ``AUTO_DENSE_LIMIT`` states: it
+  switches by itself between a non-stiff Adams method and a stiff BDF method (given the
+  analytic Jacobian), so stiff nonlinear networks need no choice either;
+* ``BDF`` through ``solve_ivp`` with the analytic *sparse* Jacobian for larger networks
+  (LSODA takes only dense Jacobians).
 
 Any ``solve_ivp`` method name (or OdeSolver subclass), or ``"exact"``, may be given instead.
 """
@@ -20,12 +22,11 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from netsim.assemble import assemble
 from netsim.errors import NetsimError, SolverError
 from netsim.events import locate
-from netsim.linear import fastest_rate, is_lti, solve_exact
+from netsim.linear import is_lti, solve_exact
 from netsim.network import Network
 from netsim.reduce import ReducedODE, reduce
 from netsim.results import Results, Snapshot
@@ -33,7 +34,8 @@ from netsim.results import Results, Snapshot
 DEFAULT_RTOL = 1e-9
 DEFAULT_ATOL = 1e-12
 AUTO_DENSE_LIMIT = 400
-AUTO_STIFF_LIMIT = 5000.0
+AUTO_EXACT_LIMIT = 60
+EXACT_GRID = 2000
 DIVERGED = 1e30  # no lumped crash model moves 1e30 m: past this the run has blown up
 METHODS = ("auto", "exact", "LSODA", "BDF", "Radau", "RK45", "RK23", "DOP853")
 
@@ -115,10 +117,9 @@ def simulate(
     if method == "auto":
         method = _auto_method(ode, t_end)
     if method == "exact":
-        t_grid, Y_grid, dense, ev = _run_exact(ode, t_end, events)
+        t_grid, Y_grid, dense, ev = _run_exact(ode, t_end, events, t_eval)
     else:
         t_grid, Y_grid, dense, ev = _run_ivp(ode, t_end, method, rtol, atol, events, progress)
-    t_stop = t_grid[-1]
     for e in found:
         times = locate(_bare(ode, e), e.direction, t_grid, Y_grid, dense)
         ev[e.name] = _at(dense, times, len(ode.y0))
@@ -126,21 +127,40 @@ def simulate(
         t_out, Y_out = t_grid, Y_grid
     else:
         t_out = np.asarray(t_eval, dtype=float)
-        t_out = t_out[t_out <= t_stop]
-        Y_out = np.column_stack([dense(t) for t in t_out]) if len(t_out) else Y_grid[:, :0]
+        t_out = t_out[t_out <= t_grid[-1]]
+        on_grid = np.searchsorted(t_grid, t_out)
+        on_grid = np.minimum(on_grid, len(t_grid) - 1)
+        if np.array_equal(t_grid[on_grid], t_out):  # outputs on the grid: no interpolation
+            Y_out = Y_grid[:, on_grid]
+        elif method == "exact":
+            Y_out = np.column_stack([dense(t) for t in t_out])
+        else:
+            Y_out = dense(t_out)  # OdeSolution takes arrays of times
     info = {"method": str(method), "rtol": rtol, "atol": atol}
     if method == "exact":
         info.update(rtol=0.0, atol=0.0)
     return Results.from_solution(ode, t_out, Y_out, ev, **info)
 
 
-def _run_exact(ode: ReducedODE, t_end: float, events: Sequence[Event]):
+def _run_exact(ode: ReducedODE, t_end: float, events: Sequence[Event], t_eval):
     if not is_lti(ode):
         raise NetsimError(
             "method 'exact' needs a linear, time-invariant network (no nonlinear elements, "
             "internal states or time-varying sources); use a solve_ivp method"
         )
-    t_grid, Y_grid, dense = solve_exact(ode, t_end)
+    # A uniform output grid from 0 becomes every q-th point of the propagation grid, so outputs
+    # cost no interpolation; events are searched on at least EXACT_GRID steps.
+    n_grid = EXACT_GRID
+    if t_eval is not None and len(t_eval) > 1:
+        te = np.asarray(t_eval, dtype=float)
+        steps = np.diff(te)
+        if te[0] == 0.0 and np.allclose(steps, steps[0], rtol=1e-9, atol=0):
+            m = len(steps)
+            n_grid = m * int(np.ceil(EXACT_GRID / m))
+            t_end = float(te[-1])
+    t_grid, Y_grid, dense = solve_exact(ode, t_end, n_grid)
+    if t_eval is not None and len(t_eval) > 1 and t_end == float(t_eval[-1]):
+        t_grid[:: n_grid // (len(t_eval) - 1)] = t_eval  # the same instants, bit for bit
     ev = {}
     stop = t_end
     for e in events:
@@ -157,6 +177,8 @@ def _run_exact(ode: ReducedODE, t_end: float, events: Sequence[Event]):
 
 
 def _run_ivp(ode, t_end, method, rtol, atol, events, progress):
+    from scipy.integrate import solve_ivp  # here: the exact path never pays for its import
+
     options: dict = {}
     if method in ("LSODA", "BDF", "Radau") and ode.has_jacobian:
         if method == "LSODA":
@@ -220,10 +242,10 @@ def _bare(ode: ReducedODE, ev: Event) -> Callable[[float, np.ndarray], float]:
 
 
 def _auto_method(ode: ReducedODE, t_end: float) -> str:
+    if is_lti(ode) and ode.n_motion <= AUTO_EXACT_LIMIT:
+        return "exact"
     if len(ode.y0) > AUTO_DENSE_LIMIT:
         return "BDF"
-    if is_lti(ode) and fastest_rate(ode) * t_end > AUTO_STIFF_LIMIT:
-        return "exact"
     return "LSODA"
 
 

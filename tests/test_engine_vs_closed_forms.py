@@ -1,4 +1,8 @@
-"""Assembled-and-solved networks against the paper's closed forms (never the forms themselves)."""
+"""Assembled-and-solved networks against the paper's closed forms (never the forms themselves).
+
+Each case runs with the default method (the exact matrix exponential for these linear networks)
+and with solve_ivp time-steppers at the default tolerances.
+"""
 
 import numpy as np
 import pytest
@@ -16,10 +20,11 @@ def max_rel_error(res: netsim.Results, exact: np.ndarray, crush: float) -> float
     return float(np.max(np.abs(res["car.x"] - exact)) / crush)
 
 
+@pytest.mark.parametrize("method", ["auto", "LSODA", "DOP853"])
 @pytest.mark.parametrize("k,m,v", [(K_SM, M, V), (100.0, 5.0, 10.0)])
-def test_spring_mass(k, m, v):
+def test_spring_mass(k, m, v, method):
     C, t_m = cf.spring_mass_max_crush(k, m, v)
-    res = netsim.simulate(spring_mass(k, m, v), 3 * t_m, dt=t_m / 500)
+    res = netsim.simulate(spring_mass(k, m, v), 3 * t_m, dt=t_m / 500, method=method)
     assert max_rel_error(res, cf.spring_mass_response(res.t, k, m, v).x, C) < TOL
     C_sim, t_sim = res.max_crush("car")
     assert C_sim == pytest.approx(C, rel=TOL)
@@ -27,7 +32,7 @@ def test_spring_mass(k, m, v):
     assert np.max(np.abs(res["car.a"] - cf.spring_mass_response(res.t, k, m, v).a)) < TOL * v**2 / C
 
 
-@pytest.mark.parametrize("method", ["auto", "exact"])
+@pytest.mark.parametrize("method", ["auto", "LSODA", "Radau"])
 @pytest.mark.parametrize("zeta", [0.07, 0.1, 1.0, 2.0])
 @pytest.mark.parametrize("k,m,v", [(344150.0, M, V), (100.0, 5.0, 10.0)])
 def test_kelvin(zeta, k, m, v, method):
@@ -51,7 +56,7 @@ def maxwell_cases():
     yield "fig14 over", 100.0, 5.0, 5.0, 10.0
 
 
-@pytest.mark.parametrize("method", ["auto", "exact"])
+@pytest.mark.parametrize("method", ["auto", "LSODA", "Radau"])
 @pytest.mark.parametrize("label,k,c,m,v", list(maxwell_cases()))
 def test_maxwell(label, k, c, m, v, method):
     C, t_m = cf.maxwell_max_crush(k, c, m, v)
