@@ -36,15 +36,28 @@ def cold_start(repeat: int) -> None:
     py = sys.executable
     with tempfile.TemporaryDirectory() as tmp:
         out = str(Path(tmp) / "r.csv")
-        sim = wall([py, "-m", "netsim.cli", "simulate", str(ROOT / "models" / "maxwell.yaml"),
-                    "--out", out, "--force"], repeat)
+        sim = wall(
+            [
+                py,
+                "-m",
+                "netsim.cli",
+                "simulate",
+                str(ROOT / "models" / "maxwell.yaml"),
+                "--out",
+                out,
+                "--force",
+            ],
+            repeat,
+        )
     empty = wall([py, "-c", "pass"], repeat)
     floor = wall([py, "-c", "import scipy.integrate"], repeat)
     print("cold start (median of", repeat, "runs)")
     print(f"  python -c pass                      {empty:6.3f} s")
     print(f"  python -c 'import scipy.integrate'  {floor:6.3f} s")
-    print(f"  netsim simulate models/maxwell.yaml {sim:6.3f} s   "
-          f"= {sim / floor:.2f} x the scipy.integrate import")
+    print(
+        f"  netsim simulate models/maxwell.yaml {sim:6.3f} s   "
+        f"= {sim / floor:.2f} x the scipy.integrate import"
+    )
 
 
 def chain(n: int):
@@ -72,8 +85,10 @@ def scaling() -> None:
         t2 = time.perf_counter()
         per = (t2 - t1) / n
         base = base or per
-        print(f"  n = {n:>7,} elements: build {t1 - t0:6.2f} s, assemble..rhs {t2 - t1:6.3f} s, "
-              f"per element {per / base:5.2f} x the n = 1,000 chain")
+        print(
+            f"  n = {n:>7,} elements: build {t1 - t0:6.2f} s, assemble..rhs {t2 - t1:6.3f} s, "
+            f"per element {per / base:5.2f} x the n = 1,000 chain"
+        )
 
 
 if __name__ == "__main__":

@@ -44,8 +44,12 @@ def main(out_dir: str = "figures") -> list[Path]:
     c_star = (k * 873.0) ** 0.5 / 2
     curves = []
     for factor in (1, 1.5, 2, 4, 10):
-        res = run("maxwell", f"elements.spring.k={k}", f"elements.damper.c={factor * c_star}",
-                  "simulate.t_end=0.4")
+        res = run(
+            "maxwell",
+            f"elements.spring.k={k}",
+            f"elements.damper.c={factor * c_star}",
+            "simulate.t_end=0.4",
+        )
         curves.append((f"Maxwell, c = {factor:g} c*", res.t, res["car.x"]))
     sm = run("spring-mass", "simulate.t_end=0.4")
     curves.append(("spring-mass (c = inf)", sm.t, sm["car.x"]))
@@ -53,16 +57,26 @@ def main(out_dir: str = "figures") -> list[Path]:
     overlay(curves, written[-1], "crush [m]", "Fig. 13: Maxwell responses for several dampings")
 
     # Fig. 14: Kelvin and Maxwell with the same k, c, m, v0.
-    curves = [(label, r.t, r["car.x"]) for label, r in
-              (("Kelvin", run("fig14-kelvin")), ("Maxwell", run("fig14-maxwell")))]
+    curves = [
+        (label, r.t, r["car.x"])
+        for label, r in (("Kelvin", run("fig14-kelvin")), ("Maxwell", run("fig14-maxwell")))
+    ]
     written.append(out / "fig14-kelvin-vs-maxwell.png")
-    overlay(curves, written[-1], "displacement [m]",
-            "Fig. 14: k = 100 N/m, c = 15 N s/m, m = 5 kg, v0 = 10 m/s")
+    overlay(
+        curves,
+        written[-1],
+        "displacement [m]",
+        "Fig. 14: k = 100 N/m, c = 15 N s/m, m = 5 kg, v0 = 10 m/s",
+    )
 
     # Fig. 18: the four pole-impact models together.
     curves = []
-    for label, name in (("spring-mass", "spring-mass"), ("Kelvin", "kelvin-filtered"),
-                        ("Maxwell, c = c*", "maxwell-transition"), ("Maxwell", "maxwell")):
+    for label, name in (
+        ("spring-mass", "spring-mass"),
+        ("Kelvin", "kelvin-filtered"),
+        ("Maxwell, c = c*", "maxwell-transition"),
+        ("Maxwell", "maxwell"),
+    ):
         res = run(name, "simulate.t_end=0.3")
         curves.append((label, res.t, res["car.x"]))
     written.append(out / "fig18-models.png")

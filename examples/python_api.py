@@ -26,8 +26,10 @@ def main(out: str = "hybrid-parallel-from-python.yaml") -> None:
     res = netsim.simulate(net, 0.3, dt=1e-4)
     C, t_m = res.max_crush("car")
     v_r, _ = res.rebound("car")
-    print(f"max crush {C:.4f} m at {t_m * 1e3:.1f} ms, rebound {v_r:.3f} m/s, "
-          f"energy balance error {res.energy_balance_error:.1e}")
+    print(
+        f"max crush {C:.4f} m at {t_m * 1e3:.1f} ms, rebound {v_r:.3f} m/s, "
+        f"energy balance error {res.energy_balance_error:.1e}"
+    )
     with open(out, "w") as fh:
         fh.write(spec.from_network(net, t_end=0.3, dt=1e-4).to_yaml())
     print(f"wrote {out}")

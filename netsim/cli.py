@@ -116,7 +116,7 @@ def summary(name: str, net, res) -> str:
 def cmd_check(args: argparse.Namespace) -> int:
     from netsim import paper_check
 
-    table = paper_check.rows()
+    table = paper_check.rows(args.method)
     bad = paper_check.failures(table)
     if args.json:
         print(json.dumps([r.as_dict() for r in table], indent=2))
@@ -206,6 +206,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     c = sub.add_parser("check", help="reproduce the reference paper's numbers")
     c.add_argument("--json", action="store_true")
+    c.add_argument("--method", help="solver for the simulations (default: each file's, auto)")
     c.set_defaults(func=cmd_check)
 
     e = sub.add_parser("elements", help="list element types with parameters and units")

@@ -60,9 +60,11 @@ def model_file(name: str) -> Model:
         return load(path)
 
 
-def _run(name: str):
+def _run(name: str, method: str | None):
     model = model_file(name)
     settings = model.run_settings()
+    if method:
+        settings["method"] = method
     net = model.network()
     return net, simulate(net, **settings)
 
@@ -75,7 +77,8 @@ def _c(net) -> float:
     return net.elements["damper"].params["c"]
 
 
-def rows() -> list[Row]:
+def rows(method: str | None = None) -> list[Row]:
+    """The reproduction table; ``method`` overrides the model files' solver (default auto)."""
     out: list[Row] = [
         Row(
             "V0",
@@ -90,7 +93,7 @@ def rows() -> list[Row]:
         ),
     ]
     # Section 3, Table 1: Kelvin model from the raw pulse, f = 2.9375 Hz, zeta = 0.1.
-    net, res = _run("kelvin-raw")
+    net, res = _run("kelvin-raw", method)
     k, c = _k(net), _c(net)
     mname = "Kelvin, raw data (sec. 3)"
     C, t_m = cf.kelvin_max_crush(k, c, M, V_RAW)
@@ -102,7 +105,7 @@ def rows() -> list[Row]:
         Row("t max crush", mname, "s", 0.080, t_m, ts, 3),
     ]
     # Section 5.1, Table 2: Kelvin model from the filtered pulse.
-    net, res = _run("kelvin-filtered")
+    net, res = _run("kelvin-filtered", method)
     k, c = _k(net), _c(net)
     mname = "Kelvin, filtered (sec. 5.1)"
     C, t_m = cf.kelvin_max_crush(k, c, M, V)
@@ -122,7 +125,7 @@ def rows() -> list[Row]:
         Row("t max crush", mname, "s", 0.076, t_m, ts, 3),
     ]
     # Section 5.2, Table 3: spring-mass model, k from C = 0.52 m and V = 9.86 m/s (Eq. 7).
-    net, res = _run("spring-mass")
+    net, res = _run("spring-mass", method)
     k = _k(net)
     mname = "spring-mass (sec. 5.2)"
     C, t_m = cf.spring_mass_max_crush(k, M, V)
@@ -134,7 +137,7 @@ def rows() -> list[Row]:
         Row("c* (Eq. 16)", mname, "N*s/m", 8277, cf.transition_damping(k, M), None),
     ]
     # Section 7.1: Maxwell model with transition damping.
-    net, res = _run("maxwell-transition")
+    net, res = _run("maxwell-transition", method)
     k, c = _k(net), _c(net)
     mname = "Maxwell, c = c* (sec. 7.1)"
     k_cf, cstar_cf = cf.maxwell_transition_from_omega(37.52, M)
@@ -164,7 +167,7 @@ def rows() -> list[Row]:
         ),
     ]
     # Section 7.2: complete Maxwell model from the fitted roots a = -14.79, b = 21.06.
-    net, res = _run("maxwell")
+    net, res = _run("maxwell", method)
     k, c = _k(net), _c(net)
     mname = "Maxwell (sec. 7.2)"
     k_cf, c_cf = cf.maxwell_from_roots(-14.79, 21.06, M)
@@ -191,7 +194,7 @@ def rows() -> list[Row]:
         ("fig14-kelvin", "Kelvin (Fig. 14)", cf.kelvin_max_crush),
         ("fig14-maxwell", "Maxwell (Fig. 14)", cf.maxwell_max_crush),
     ):
-        net, res = _run(name)
+        net, res = _run(name, method)
         k, c = _k(net), _c(net)
         C, t_m = form(k, c, 5.0, 10.0)
         Cs, ts = res.max_crush("car")

@@ -59,6 +59,12 @@ def test_every_model_file_simulates(path, tmp_path, capsys):
         assert {f"{name}.f", f"{name}.d"} <= set(data)
 
 
+@pytest.mark.parametrize("method", ["LSODA", "Radau"])
+def test_check_with_time_steppers(method, capsys):
+    assert main(["check", "--method", method]) == 0
+    assert "all simulations match their closed forms" in capsys.readouterr().out
+
+
 def test_check_reproduces_the_paper(capsys):
     assert main(["check"]) == 0
     out = capsys.readouterr().out
