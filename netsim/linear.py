@@ -38,15 +38,6 @@ def modes(ode: ReducedODE) -> tuple[np.ndarray, np.ndarray]:
     return np.linalg.eig(J)
 
 
-def fastest_rate(ode: ReducedODE) -> float:
-    """Largest |eigenvalue| of the state matrix [1/s]: how fast the fastest mode moves."""
-    n = ode.n_motion
-    if n == 0:
-        return 0.0
-    J = ode.jac(0.0, ode.y0).toarray()[:n, :n]
-    return float(np.max(np.abs(np.linalg.eigvals(J))))
-
-
 def _power_forms(ode: ReducedODE, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Q with p(s) = [s,1]^T Q [s,1], from p at 0, +e_i, -e_i, e_i + e_j (exact: p is quadratic)."""
     eye = np.eye(n)

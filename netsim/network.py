@@ -137,9 +137,9 @@ class Network:
         """Linear damper from ``a`` to ``b``: ``c`` [N s/m]."""
         return self.add(name, "damper", a, b, c=c)
 
-    def inerter(self, name: str, a: str, b: str, b_: float) -> Network:
-        """Inerter from ``a`` to ``b`` with inertance ``b_`` [kg]."""
-        return self.add(name, "inerter", a, b, b=b_)
+    def inerter(self, name: str, a: str, b: str, inertance: float) -> Network:
+        """Inerter from ``a`` to ``b`` with ``inertance`` [kg] (its parameter ``b``)."""
+        return self.add(name, "inerter", a, b, b=inertance)
 
     def force(self, name: str, node: str, F: Any) -> Network:
         """External force on ``node``: ``F`` [N] along +x, a constant or a callable of t [s]."""

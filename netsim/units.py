@@ -51,10 +51,3 @@ def to_si(value: Any, unit: str) -> float:
             f"({target.dimensionality})"
         )
     return float(q.to(target.units).magnitude)
-
-
-def dimension_of(value: Any) -> str | None:
-    """The dimensionality of a quantity string (``None`` for plain numbers)."""
-    if not isinstance(value, str):
-        return None
-    return str(registry().Quantity(value.strip()).dimensionality)

@@ -6,9 +6,9 @@ and with solve_ivp time-steppers at the default tolerances.
 
 import numpy as np
 import pytest
+from paper_networks import kelvin, maxwell, spring_mass
 
 import netsim
-from models import kelvin, maxwell, spring_mass
 from netsim import closed_forms as cf
 
 M, V = 873.0, 9.86  # the paper's Ford Fiesta at 35 km/h

@@ -5,9 +5,9 @@ the paper's own formulas, the assertion is on netsim's value and the comment say
 """
 
 import pytest
+from paper_networks import kelvin, maxwell, spring_mass
 
 import netsim
-from models import kelvin, maxwell, spring_mass
 from netsim import closed_forms as cf
 
 M = 873.0

@@ -37,7 +37,6 @@ types through the ``netsim.elements`` entry-point group; see :func:`element_type
 from __future__ import annotations
 
 import difflib
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -272,6 +271,3 @@ def element_type(name: str) -> type[Element]:
     close = difflib.get_close_matches(name, list(_REGISTRY), n=1)
     hint = f"did you mean '{close[0]}'?" if close else f"known: {', '.join(sorted(_REGISTRY))}"
     raise NetsimError(f"unknown element type '{name}' ({hint})")
-
-
-TimeFunction = Callable[[float], float]
