@@ -187,6 +187,111 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+# -- pulse -----------------------------------------------------------------------------------------
+def add_data_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--time-col", help="CSV: name of the time column (default: first)")
+    p.add_argument("--accel-col", help="CSV: name of the acceleration column (default: second)")
+    p.add_argument("--accel-unit", default="g", help="CSV: g (default) or m/s2")
+    p.add_argument(
+        "--time-unit",
+        choices=["s", "ms"],
+        help="CSV: time unit (default: s, or ms when the column name says so)",
+    )
+    p.add_argument("--curve", type=int, help="EV5: curve number")
+    p.add_argument("--channel", help="ISO-MME: channel number or code")
+    p.add_argument(
+        "--v0",
+        help="impact speed, e.g. 9.86 or '35 km/h' (default: from the file, "
+        "else estimated from the pulse)",
+    )
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--cfc", type=int, help="SAE J211 channel class: 60, 180, 600, 1000")
+    g.add_argument("--butter", help="zero-phase Butterworth ORDER,HZ, e.g. 3,300 (the paper's)")
+    p.add_argument(
+        "--standard",
+        default="J211",
+        choices=["J211", "ISO6487"],
+        help="CFC design-frequency factor (default J211)",
+    )
+
+
+def load_analysis(args: argparse.Namespace):
+    """Read, filter and analyse the pulse the options describe."""
+    from netsim.pulse import analyse, butterworth, cfc_filter, read_pulse
+    from netsim.units import to_si
+
+    pulse = read_pulse(
+        args.data,
+        time_col=args.time_col,
+        accel_col=args.accel_col,
+        accel_unit=args.accel_unit,
+        time_unit=args.time_unit,
+        curve=args.curve,
+        channel=args.channel,
+    )
+    a = pulse.a
+    if args.cfc is not None:
+        a = cfc_filter(a, pulse.dt, args.cfc, args.standard)
+    elif args.butter:
+        try:
+            order, hz = args.butter.split(",")
+            a = butterworth(a, pulse.dt, int(order), float(hz))
+        except ValueError:
+            raise NetsimError(f"--butter '{args.butter}': write ORDER,HZ, e.g. 3,300") from None
+    if args.v0 is not None:
+        try:
+            v0, source = to_si(args.v0, "m/s"), "given"
+        except NetsimError as exc:
+            raise exc.located("--v0") from None
+    elif pulse.v0:
+        v0, source = pulse.v0, "file header"
+    else:
+        v0, source = None, ""
+    return pulse, analyse(pulse.t, a, v0, v0_source=source)
+
+
+def cmd_pulse(args: argparse.Namespace) -> int:
+    for out in (args.out, args.plot):
+        _check_output(out, args.force)
+    pulse, res = load_analysis(args)
+    figures = res.figures()
+    if args.json:
+        print(json.dumps(figures, indent=2))
+    else:
+        print(f"{pulse.source} {pulse.channel}: {len(pulse.t)} samples at {1 / pulse.dt:g} Hz")
+        rows = [
+            ("impact speed v0", res.v0, "m/s", f"({res.v0_source})"),
+            ("maximum crush", res.max_crush, "m", ""),
+            ("time of maximum crush", res.t_max_crush * 1e3, "ms", ""),
+            ("rebound velocity", res.rebound_velocity, "m/s", ""),
+            ("time of separation", res.t_separation * 1e3, "ms", ""),
+            ("coefficient of restitution", res.restitution, "-", ""),
+            ("delta-V", res.delta_v, "m/s", ""),
+            ("OLC", res.olc / 9.80665, "g", f"({res.olc:.1f} m/s2)"),
+            ("THIV (longitudinal)", res.thiv, "m/s", ""),
+            ("ASI (longitudinal)", res.asi, "-", ""),
+        ]
+        for name, value, unit, note in rows:
+            print(f"  {name:<28}{value:>10.4f} {unit:<4}{note}")
+    if args.out:
+        import csv as _csv
+
+        def write(path: str) -> None:
+            with open(path, "w", newline="") as fh:
+                w = _csv.writer(fh)
+                w.writerow(["t", "a", "v", "x"])
+                w.writerows(zip(res.t.tolist(), res.a.tolist(), res.v.tolist(), res.x.tolist()))
+
+        _write_atomic(args.out, write)
+        print(f"wrote {args.out}", file=sys.stderr if args.json else sys.stdout)
+    if args.plot:
+        from netsim.plot import plot_pulse
+
+        _write_atomic(args.plot, lambda p: plot_pulse(pulse, res, p))
+        print(f"wrote {args.plot}", file=sys.stderr if args.json else sys.stdout)
+    return 0
+
+
 # -- entry point ----------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="netsim", description=__doc__)
@@ -218,6 +323,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     sc = sub.add_parser("schema", help="print the model file JSON Schema")
     sc.set_defaults(func=cmd_schema)
+
+    pu = sub.add_parser("pulse", help="filter, integrate and summarise a crash pulse")
+    pu.add_argument("data", help="CSV, NHTSA .EV5 (or a curve file beside it), ISO-MME")
+    add_data_options(pu)
+    pu.add_argument("--out", help="processed CSV: t, a, v, x (SI)")
+    pu.add_argument("--plot", help="figure of a, v and crush")
+    pu.add_argument("--json", action="store_true", help="key figures as JSON (SI)")
+    pu.add_argument("--force", action="store_true")
+    pu.set_defaults(func=cmd_pulse)
 
     pl = sub.add_parser("plot", help="plot columns of a results CSV")
     pl.add_argument("results")

@@ -122,3 +122,40 @@ def overlay(
         ax.set_title(title)
     fig.savefig(out)
     plt.close(fig)
+
+
+def plot_pulse(pulse, res, out: str | Path) -> None:
+    """Acceleration (raw and processed), velocity and crush of an analysed pulse."""
+    plt = _figure()
+    fig, axes = plt.subplots(3, 1, figsize=(6.4, 7.4), sharex=True)
+    t_ms = res.t * 1e3
+    axes[0].plot(pulse.t * 1e3, pulse.a / 9.80665, lw=0.6, color="0.7", label="raw")
+    axes[0].plot(t_ms, res.a / 9.80665, lw=1.3, label="processed")
+    axes[0].set_ylabel("acceleration [g]")
+    axes[1].plot(t_ms, res.v, lw=1.3)
+    axes[1].axhline(0, color="0.5", lw=0.6)
+    if np.isfinite(res.t_separation):
+        axes[1].plot(
+            res.t_separation * 1e3,
+            res.rebound_velocity,
+            "o",
+            ms=5,
+            label=f"rebound {res.rebound_velocity:.2f} m/s",
+        )
+    axes[1].set_ylabel("velocity [m/s]")
+    axes[2].plot(t_ms, res.x, lw=1.3)
+    axes[2].plot(
+        res.t_max_crush * 1e3,
+        res.max_crush,
+        "o",
+        ms=5,
+        label=f"max crush {res.max_crush:.3f} m at {res.t_max_crush * 1e3:.1f} ms",
+    )
+    axes[2].set_ylabel("crush [m]")
+    axes[2].set_xlabel("time [ms] (0: first contact)")
+    for ax in axes:
+        ax.legend(loc="best", fontsize=8)
+    axes[0].set_title(f"{Path(pulse.source).name} {pulse.channel}")
+    axes[2].set_xlim(t_ms[0], t_ms[-1])
+    fig.savefig(out)
+    plt.close(fig)
