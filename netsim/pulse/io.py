@@ -64,7 +64,8 @@ def check_samples(t: np.ndarray, a: np.ndarray, source: str) -> None:
     k = int(np.argmax(np.abs(steps - dt)))
     if abs(steps[k] - dt) > 1e-3 * dt:
         raise NetsimError(
-            f"time is not uniformly sampled (step {steps[k]:g} s at sample {k + 2}, mean {dt:g} s); "
+            f"time is not uniformly sampled (step {steps[k]:g} s at sample {k + 2}, "
+            f"mean {dt:g} s); "
             "filters need a uniform step: resample first",
             source,
         )
