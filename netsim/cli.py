@@ -292,6 +292,36 @@ def cmd_pulse(args: argparse.Namespace) -> int:
     return 0
 
 
+# -- fit -----------------------------------------------------------------------------------------
+def cmd_fit(args: argparse.Namespace) -> int:
+    from netsim import spec
+    from netsim.fit import fit
+
+    out = args.out or f"{Path(args.model).stem}-fitted.yaml"
+    _check_output(out, args.force)
+    model = spec.load(args.model)
+    _, data = load_analysis(args)
+    params = [p.strip() for p in args.params.split(",")] if args.params else None
+    result = fit(model, data, params, args.target, args.node)
+    _write_atomic(out, lambda p: Path(p).write_text(result.model.to_yaml()))
+    if args.json:
+        print(json.dumps({**result.as_dict(), "v0": data.v0, "out": out}, indent=2))
+    else:
+        print(
+            f"{model.spec.name} fitted to {args.data} (target {args.target}, node "
+            f"{result.node}, V0 {data.v0:.4g} m/s held, window 0-{result.window[1] * 1e3:.1f} ms)"
+        )
+        for name, value in result.values.items():
+            err = result.stderr[name]
+            print(f"  {name:<28}{value:>14.6g} +- {err:<10.3g} (start {result.initial[name]:.6g})")
+        print(
+            f"  rms crush error {result.rms_crush * 1e3:.2f} mm, rms acceleration error "
+            f"{result.rms_accel / 9.80665:.2f} g"
+        )
+        print(f"wrote {out}")
+    return 0
+
+
 # -- entry point ----------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="netsim", description=__doc__)
@@ -332,6 +362,26 @@ def build_parser() -> argparse.ArgumentParser:
     pu.add_argument("--json", action="store_true", help="key figures as JSON (SI)")
     pu.add_argument("--force", action="store_true")
     pu.set_defaults(func=cmd_pulse)
+
+    fi = sub.add_parser("fit", help="fit a model's parameters to a crash pulse")
+    fi.add_argument("model")
+    fi.add_argument("--data", required=True, dest="data", help="pulse file (as for pulse)")
+    add_data_options(fi)
+    fi.add_argument(
+        "--params",
+        help="comma-separated parameter names or key paths (default: the model's named parameters)",
+    )
+    fi.add_argument(
+        "--target",
+        default="x",
+        choices=["x", "a", "both"],
+        help="match the crush (x), the acceleration (a) or both",
+    )
+    fi.add_argument("--node", help="the model's node that carries the accelerometer")
+    fi.add_argument("--out", help="fitted model file (default: MODEL-fitted.yaml here)")
+    fi.add_argument("--json", action="store_true")
+    fi.add_argument("--force", action="store_true")
+    fi.set_defaults(func=cmd_fit)
 
     pl = sub.add_parser("plot", help="plot columns of a results CSV")
     pl.add_argument("results")

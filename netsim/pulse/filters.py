@@ -103,7 +103,9 @@ def cfc_corridor_db(cfc: int, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     Pass band 0.1 Hz .. F_H (= CFC): +0.5 / -1 dB; F_H .. F_N: +0.5 dB and a lower limit
     falling to -4 dB at F_N; above F_N the upper limit falls at 9 dB/octave and the lower at
-    24 dB/octave (log-frequency straight lines between the corner points).
+    24 dB/octave (log-frequency straight lines between the corner points).  Once the lower
+    limit passes -40 dB it no longer binds (any further attenuation is acceptable); the upper
+    limit stays at -40 dB from there (a digital filter's zero at the Nyquist frequency is fine).
     """
     f = np.asarray(f, dtype=float)
     fh, fn = float(cfc), F_N[cfc]
@@ -117,4 +119,5 @@ def cfc_corridor_db(cfc: int, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             -4 - 24 * np.log2(np.maximum(f, fn) / fn),
         ),
     )
-    return lower, upper
+    lower = np.where(lower < -40.0, -np.inf, lower)
+    return lower, np.maximum(upper, -40.0)

@@ -86,7 +86,17 @@ def read_csv(
     """A CSV with a header row; columns chosen by name (default: the first two)."""
     src = str(path)
     with open(path, newline="") as fh:
-        rows = [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
+        lines = fh.read().splitlines()
+    # "# key: value" comment lines carry the test's facts (v0, mass) and provenance
+    meta = {
+        k.strip().lstrip("#").strip().lower(): v.strip()
+        for k, _, v in (
+            ln.partition(":") for ln in lines if ln.lstrip().startswith("#") and ":" in ln
+        )
+    }
+    rows = [
+        r for r in csv.reader(ln for ln in lines if ln.strip() and not ln.lstrip().startswith("#"))
+    ]
     if not rows:
         raise NetsimError("empty file", src)
     head = [h.strip() for h in rows[0]]
@@ -120,7 +130,14 @@ def read_csv(
     t = data[:, 0] * (1e-3 if tu == "ms" else 1.0)
     a = data[:, 1] * _accel_factor(accel_unit, src)
     check_samples(t, a, src)
-    return Pulse(t, a, src, head[ia])
+    from netsim.units import to_si
+
+    try:
+        v0 = to_si(meta["v0"], "m/s") if "v0" in meta else None
+        mass = to_si(meta["mass"], "kg") if "mass" in meta else None
+    except NetsimError as exc:
+        raise exc.located(f"{src} header comment") from None
+    return Pulse(t, a, src, head[ia], v0, mass, meta)
 
 
 def _ev5_header(path: Path) -> dict[str, list[list[str]]]:
