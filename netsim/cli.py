@@ -300,9 +300,9 @@ def cmd_fit(args: argparse.Namespace) -> int:
     out = args.out or f"{Path(args.model).stem}-fitted.yaml"
     _check_output(out, args.force)
     model = spec.load(args.model)
-    _, data = load_analysis(args)
+    pulse, data = load_analysis(args)
     params = [p.strip() for p in args.params.split(",")] if args.params else None
-    result = fit(model, data, params, args.target, args.node)
+    result = fit(model, data, params, args.target, args.node, mass=_test_mass(args, pulse))
     _write_atomic(out, lambda p: Path(p).write_text(result.model.to_yaml()))
     if args.json:
         print(json.dumps({**result.as_dict(), "v0": data.v0, "out": out}, indent=2))
@@ -319,6 +319,87 @@ def cmd_fit(args: argparse.Namespace) -> int:
             f"{result.rms_accel / 9.80665:.2f} g"
         )
         print(f"wrote {out}")
+    return 0
+
+
+def _test_mass(args: argparse.Namespace, pulse) -> float | None:
+    from netsim.units import to_si
+
+    if args.mass is not None:
+        return to_si(args.mass, "kg")
+    return None if args.model_mass else pulse.mass
+
+
+# -- compare -----------------------------------------------------------------------------------
+def cmd_compare(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from netsim import spec
+    from netsim.compare import compare_one
+    from netsim.fit import fit
+    from netsim.solve import simulate
+
+    _check_output(args.plot, args.force)
+    pulse, data = load_analysis(args)
+    t_end = data.t_separation if np.isfinite(data.t_separation) else 2 * data.t_max_crush
+    mass = _test_mass(args, pulse)
+    rows, curves = [], []
+    for path in args.models:
+        model = spec.load(path)
+        if args.no_fit:
+            net = model.network()
+            node = max(
+                (n for n in net.nodes if net.nodes[n].mass > 0), key=lambda n: net.nodes[n].mass
+            )
+            res, fitted = simulate(net, float(data.t[-1]), t_eval=data.t[data.t >= 0]), {}
+        else:
+            fr = fit(model, data, None, "x", mass=mass)
+            node, fitted = fr.node, fr.values
+            res = simulate(
+                fr.model.network(),
+                float(data.t[-1]),
+                t_eval=data.t[data.t >= 0],
+                max_crush_of=[node],
+            )
+        rows.append(compare_one(model.spec.name, res, node, data, t_end, fitted))
+        curves.append((model.spec.name, res, node))
+    order = sorted(range(len(rows)), key=lambda i: -rows[i].score)
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "data": str(args.data),
+                    "v0": data.v0,
+                    "window": [0.0, t_end],
+                    "ranking": [rows[i].as_dict() for i in order],
+                },
+                indent=2,
+            )
+        )
+    else:
+        print(
+            f"{args.data}: C = {data.max_crush:.4f} m at {data.t_max_crush * 1e3:.1f} ms, "
+            f"rebound {data.rebound_velocity:.3f} m/s; contact 0-{t_end * 1e3:.1f} ms"
+            + ("" if args.no_fit else ", each model fitted to the crush")
+        )
+        head = (
+            f"{'rank':<5}{'model':<22}{'score':>7}{'ISO x':>7}{'ISO a':>7}{'dC [mm]':>9}"
+            f"{'dt_m [ms]':>10}{'rms x [mm]':>11}{'dv_r [m/s]':>11}"
+        )
+        print(head)
+        for rank, i in enumerate(order, 1):
+            r = rows[i]
+            print(
+                f"{rank:<5}{r.model:<22}{r.score:>7.3f}{r.rating_crush.overall:>7.3f}"
+                f"{r.rating_accel.overall:>7.3f}{r.crush_error * 1e3:>9.1f}"
+                f"{r.t_max_crush_error * 1e3:>10.1f}{r.rms_crush * 1e3:>11.1f}"
+                f"{r.rebound_error:>11.3f}"
+            )
+    if args.plot:
+        from netsim.plot import plot_comparison
+
+        _write_atomic(args.plot, lambda p: plot_comparison(data, curves, t_end, p))
+        print(f"wrote {args.plot}", file=sys.stderr if args.json else sys.stdout)
     return 0
 
 
@@ -379,9 +460,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     fi.add_argument("--node", help="the model's node that carries the accelerometer")
     fi.add_argument("--out", help="fitted model file (default: MODEL-fitted.yaml here)")
+    fi.add_argument("--mass", help="test mass (default: the file header's; models are rescaled)")
+    fi.add_argument("--model-mass", action="store_true", help="keep the model's own masses")
     fi.add_argument("--json", action="store_true")
     fi.add_argument("--force", action="store_true")
     fi.set_defaults(func=cmd_fit)
+
+    co = sub.add_parser("compare", help="rank models against a test (ISO/TS 18571 and more)")
+    co.add_argument("data")
+    co.add_argument("models", nargs="+", metavar="MODEL.yaml")
+    add_data_options(co)
+    co.add_argument("--no-fit", action="store_true", help="compare the models as they are")
+    co.add_argument("--mass", help="test mass (default: the file header's; models are rescaled)")
+    co.add_argument("--model-mass", action="store_true", help="keep the models' own masses")
+    co.add_argument("--plot", help="overlay figure of crush and acceleration (paper's Fig. 18)")
+    co.add_argument("--json", action="store_true")
+    co.add_argument("--force", action="store_true")
+    co.set_defaults(func=cmd_compare)
 
     pl = sub.add_parser("plot", help="plot columns of a results CSV")
     pl.add_argument("results")

@@ -22,6 +22,9 @@ from netsim.spec import Model
 from netsim.units import registry
 
 
+SPAN = 6.0
+
+
 @dataclass
 class FitResult:
     """Fitted values and standard errors (SI), the residual, and the fitted model."""
@@ -102,8 +105,12 @@ def fit(
     target: str = "x",
     node: str | None = None,
     window: float | None = None,
+    mass: float | None = None,
 ) -> FitResult:
-    """Fit ``params`` of ``model`` to the processed pulse ``data``; see the module docstring."""
+    """Fit ``params`` of ``model`` to the processed pulse ``data``; see the module docstring.
+
+    ``mass`` [kg], when given (the test's mass), rescales the model's masses to that total.
+    """
     if target not in ("x", "a", "both"):
         raise NetsimError(f"--target {target}: choose x, a or both")
     params = list(params or default_params(model))
@@ -119,6 +126,9 @@ def fit(
             f"--node '{node}' is not a mass of the model (masses: {', '.join(masses)})"
         )
     speed = [f"nodes.{m}.v0={data.v0!r}" for m in masses]
+    if mass:
+        total = sum(net.nodes[m].mass for m in masses)
+        speed += [f"nodes.{m}.mass={net.nodes[m].mass * mass / total!r}" for m in masses]
     t_end = window or (
         data.t_separation if np.isfinite(data.t_separation) else 2 * data.t_max_crush
     )
@@ -155,6 +165,8 @@ def fit(
         except NetsimError:
             return np.full(len(t_obs) * (2 if target == "both" else 1), 1e3)
         parts = []
+        if not (np.all(np.isfinite(res[f"{node}.x"])) and np.all(np.isfinite(res[f"{node}.a"]))):
+            return np.full(len(t_obs) * (2 if target == "both" else 1), 1e3)
         if target in ("x", "both"):
             parts.append((res[f"{node}.x"] - x_obs) / scale_x)
         if target in ("a", "both"):
@@ -162,7 +174,16 @@ def fit(
         return np.concatenate(parts)
 
     x0 = np.log([initial[p] for p in params])
-    sol = least_squares(residual, x0, diff_step=1e-6, x_scale=1.0, max_nfev=200 * len(params))
+    # Each parameter may move by a factor of up to e^SPAN from its start; beyond that a model is
+    # degenerate (a spring of 1e-12 N/m) and its exact flow can overflow.
+    sol = least_squares(
+        residual,
+        x0,
+        bounds=(x0 - SPAN, x0 + SPAN),
+        diff_step=1e-6,
+        x_scale=1.0,
+        max_nfev=200 * len(params),
+    )
     values = {p: float(np.exp(v)) for p, v in zip(params, sol.x)}
     dof = max(len(sol.fun) - len(params), 1)
     s2 = float(sol.fun @ sol.fun) / dof

@@ -159,3 +159,23 @@ def plot_pulse(pulse, res, out: str | Path) -> None:
     axes[2].set_xlim(t_ms[0], t_ms[-1])
     fig.savefig(out)
     plt.close(fig)
+
+
+def plot_comparison(data, curves, t_end: float, out: str | Path) -> None:
+    """The test's crush and acceleration with each model's (the paper's Fig. 18, two panels)."""
+    plt = _figure()
+    fig, (ax_x, ax_a) = plt.subplots(2, 1, figsize=(6.4, 6.4), sharex=True)
+    keep = data.t >= 0
+    ax_x.plot(data.t[keep] * 1e3, data.x[keep], color="k", lw=2.2, label="test")
+    ax_a.plot(data.t[keep] * 1e3, data.a[keep] / 9.80665, color="k", lw=2.2, label="test")
+    for name, res, node in curves:
+        ax_x.plot(res.t * 1e3, res[f"{node}.x"], lw=1.3, label=name)
+        ax_a.plot(res.t * 1e3, res[f"{node}.a"] / 9.80665, lw=1.3, label=name)
+    for ax in (ax_x, ax_a):
+        ax.axvspan(0, t_end * 1e3, color="0.93", zorder=0)
+        ax.legend(loc="best", fontsize=7)
+    ax_x.set_ylabel("crush [m]")
+    ax_a.set_ylabel("acceleration [g]")
+    ax_a.set_xlabel("time [ms] (shaded: contact, the rated interval)")
+    fig.savefig(out)
+    plt.close(fig)

@@ -1,0 +1,149 @@
+"""Objective comparison of models with a test: the paper's section 8 made quantitative.
+
+For each model: its crush C and time t_m against the test's, the RMS crush error over the
+contact, the rebound velocity error, and the ISO/TS 18571 rating of crush and acceleration.
+
+ISO/TS 18571 (2014) rates a curve C against a reference T on [0, t_end] with four scores in
+[0, 1], combined as R = 0.4 Z + 0.2 E_P + 0.2 E_M + 0.2 E_S:
+
+* corridor Z: mean over samples of 1 inside the inner corridor (5 % of max|T|), 0 outside the
+  outer one (50 %), ((d_o - |C - T|) / (d_o - d_i))^2 between;
+* phase E_P: the time shift (at most 20 % of the interval) maximising the cross-correlation,
+  E_P = 1 - shift / 20 %;
+* magnitude E_M: after the shift and a dynamic time warping, the relative L2 error e_M,
+  E_M = 1 - e_M / 0.5 (floored at 0);
+* slope E_S: the same for the derivatives, E_S = 1 - e_S / 2.
+
+This is netsim's own implementation of those definitions (curves resampled to 400 points for the
+warping); it has not been checked against the standard's reference software.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+
+@dataclass
+class Rating:
+    """ISO/TS 18571 scores of one curve against its reference."""
+
+    corridor: float
+    phase: float
+    magnitude: float
+    slope: float
+
+    @property
+    def overall(self) -> float:
+        return 0.4 * self.corridor + 0.2 * self.phase + 0.2 * self.magnitude + 0.2 * self.slope
+
+    def as_dict(self) -> dict[str, float]:
+        return {**asdict(self), "overall": self.overall}
+
+
+N_DTW = 400
+
+
+def _dtw_path(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    n, m = len(x), len(y)
+    cost = np.abs(x[:, None] - y[None, :])
+    D = np.full((n + 1, m + 1), np.inf)
+    D[0, 0] = 0.0
+    for i in range(1, n + 1):
+        diag_up = np.minimum(D[i - 1, :-1], D[i - 1, 1:]) + cost[i - 1]
+        row = D[i]
+        for j in range(1, m + 1):  # the left neighbour makes each row sequential
+            v = diag_up[j - 1]
+            left = row[j - 1] + cost[i - 1, j - 1]
+            row[j] = v if v < left else left
+    i, j, path = n, m, []
+    while i > 0 and j > 0:
+        path.append((i - 1, j - 1))
+        k = int(np.argmin([D[i - 1, j - 1], D[i - 1, j], D[i, j - 1]]))
+        i, j = (i - 1, j - 1) if k == 0 else ((i - 1, j) if k == 1 else (i, j - 1))
+    p = np.array(path[::-1])
+    return p[:, 0], p[:, 1]
+
+
+def iso18571(t: np.ndarray, ref: np.ndarray, cmp: np.ndarray) -> Rating:
+    """Rate ``cmp`` against ``ref`` sampled at ``t`` (the evaluation interval)."""
+    ref, cmp = np.asarray(ref, dtype=float), np.asarray(cmp, dtype=float)
+    peak = max(float(np.max(np.abs(ref))), 1e-300)
+    d_i, d_o = 0.05 * peak, 0.5 * peak
+    diff = np.abs(cmp - ref)
+    z = np.where(diff <= d_i, 1.0, np.where(diff >= d_o, 0.0, ((d_o - diff) / (d_o - d_i)) ** 2))
+    corridor = float(np.mean(z))
+    n = len(ref)
+    max_shift = int(0.2 * n)
+    best, shift = -np.inf, 0
+    for s in range(-max_shift, max_shift + 1):
+        a, b = (ref[s:], cmp[: n - s]) if s >= 0 else (ref[: n + s], cmp[-s:])
+        if len(a) < 3 or np.std(a) == 0 or np.std(b) == 0:
+            continue
+        rho = float(np.corrcoef(a, b)[0, 1])
+        if rho > best:
+            best, shift = rho, s
+    phase = max(0.0, 1.0 - abs(shift) / max(max_shift, 1))
+    a, b = (ref[shift:], cmp[: n - shift]) if shift >= 0 else (ref[: n + shift], cmp[-shift:])
+    idx = np.linspace(0, len(a) - 1, min(N_DTW, len(a))).round().astype(int)
+    a, b = a[idx], b[idx]
+    ia, ib = _dtw_path(a, b)
+    e_m = float(np.linalg.norm(a[ia] - b[ib]) / max(np.linalg.norm(a[ia]), 1e-300))
+    magnitude = max(0.0, 1.0 - e_m / 0.5)
+    da, db = np.gradient(a), np.gradient(b)
+    e_s = float(np.linalg.norm(da - db) / max(np.linalg.norm(da), 1e-300))
+    slope = max(0.0, 1.0 - e_s / 2.0)
+    return Rating(corridor, phase, magnitude, slope)
+
+
+@dataclass
+class Comparison:
+    """One model against the test (errors are model minus test, SI)."""
+
+    model: str
+    crush_error: float
+    t_max_crush_error: float
+    rms_crush: float
+    rebound_error: float
+    rating_crush: Rating
+    rating_accel: Rating
+    fitted: dict[str, float]
+
+    @property
+    def score(self) -> float:
+        """Ranking score: the mean of the crush and acceleration ISO ratings."""
+        return 0.5 * (self.rating_crush.overall + self.rating_accel.overall)
+
+    def as_dict(self) -> dict:
+        return {
+            "model": self.model,
+            "score": self.score,
+            "crush_error": self.crush_error,
+            "t_max_crush_error": self.t_max_crush_error,
+            "rms_crush": self.rms_crush,
+            "rebound_error": self.rebound_error,
+            "iso18571_crush": self.rating_crush.as_dict(),
+            "iso18571_accel": self.rating_accel.as_dict(),
+            "fitted": self.fitted,
+        }
+
+
+def compare_one(name: str, res, node: str, data, t_end: float, fitted: dict[str, float]):
+    """Compare the results ``res`` of a model (sampled at the test's times) with ``data``."""
+    keep = (data.t >= 0) & (data.t <= t_end)
+    t = data.t[keep]
+    x_model = np.interp(t, res.t, res[f"{node}.x"])
+    a_model = np.interp(t, res.t, res[f"{node}.a"])
+    C, t_m = res.max_crush(node)
+    v_r, _ = res.rebound(node)
+    return Comparison(
+        model=name,
+        crush_error=C - data.max_crush,
+        t_max_crush_error=t_m - data.t_max_crush,
+        rms_crush=float(np.sqrt(np.mean((x_model - data.x[keep]) ** 2))),
+        rebound_error=v_r - data.rebound_velocity,
+        rating_crush=iso18571(t, data.x[keep], x_model),
+        rating_accel=iso18571(t, data.a[keep], a_model),
+        fitted=fitted,
+    )
