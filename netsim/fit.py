@@ -21,7 +21,6 @@ from netsim.solve import simulate
 from netsim.spec import Model
 from netsim.units import registry
 
-
 SPAN = 6.0
 
 
