@@ -28,6 +28,9 @@ def _write_atomic(path: str, write: Callable[[str], None]) -> None:
         raise NetsimError(f"cannot write '{path}': folder '{target.parent}' does not exist")
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=target.suffix)
     os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 would make the output private
     try:
         write(tmp)
         os.replace(tmp, target)

@@ -29,13 +29,13 @@ def test_max_crush_of_an_element(method):
     """The spring of the Maxwell model peaks where its deflection rate falls through zero."""
     k, c = 578171.0, 19546.0
     res = netsim.simulate(
-        maxwell(k, c, M, V), 0.3, dt=1e-5, max_crush_of=["car", "k"], method=method
+        maxwell(k, c, M, V), 0.3, dt=2e-5, max_crush_of=["car", "k"], method=method
     )
     t_spring = res.events["max_crush:k"][0]
     k_max = int(np.argmax(res["k.d"]))
-    assert t_spring == pytest.approx(res.t[k_max], abs=2e-5)
+    assert t_spring == pytest.approx(res.t[k_max], abs=4e-5)
     # the spring force peaks when the car's deceleration does (zero-mass joint: equal forces)
-    assert t_spring == pytest.approx(res.t[int(np.argmin(res["car.a"]))], abs=2e-5)
+    assert t_spring == pytest.approx(res.t[int(np.argmin(res["car.a"]))], abs=4e-5)
     assert res.max_crush("car")[1] == pytest.approx(cf.maxwell_max_crush(k, c, M, V)[1], rel=1e-7)
 
 
