@@ -7,9 +7,9 @@ import scipy.linalg
 import netsim
 
 
-def two_mass_network() -> netsim.Network:
+def two_mass_network(force=lambda t: -2000.0 * np.sin(40 * t)) -> netsim.Network:
     """Fore-frame and aft-frame masses, a Maxwell branch, a Kelvin link, springs in series,
-    dampers in series around a zero-mass node, and a time-varying external force."""
+    dampers in series around a zero-mass node, and an external force (default: varying)."""
     return (
         netsim.Network("energy")
         .mass("aft", 700.0, v0=10.0)
@@ -26,7 +26,7 @@ def two_mass_network() -> netsim.Network:
         .spring("s2", "mid", "pole", 4.0e5)
         .damper("d1", "aft", "dd", 1.5e3)
         .damper("d2", "dd", "pole", 2.5e3)
-        .force("brake", "aft", lambda t: -2000.0 * np.sin(40 * t))
+        .force("brake", "aft", force)
     )
 
 
@@ -139,21 +139,7 @@ def test_stiff_network_time_stepper_agrees_with_exact():
 
 def test_exact_energy_quadratures_with_constant_source():
     """Van Loan's integrals of the dissipated and source power close the energy balance."""
-    net = (
-        netsim.Network("lti")
-        .mass("aft", 700.0, v0=10.0)
-        .mass("fore", 173.0, v0=10.0)
-        .node("joint")
-        .node("mid")
-        .fixed("pole")
-        .spring("link_k", "aft", "fore", 2.0e6)
-        .damper("link_c", "aft", "fore", 4.0e3)
-        .damper("crush_c", "fore", "joint", 2.0e4)
-        .spring("crush_k", "joint", "pole", 5.0e5)
-        .spring("s1", "fore", "mid", 3.0e5)
-        .spring("s2", "mid", "pole", 4.0e5)
-        .force("push", "aft", 3000.0)
-    )
+    net = two_mass_network(force=3000.0)  # a constant force keeps it time-invariant
     ex = netsim.simulate(net, 0.3, dt=1e-3, method="exact")
     ts = netsim.simulate(net, 0.3, dt=1e-3, method="Radau", rtol=1e-10, atol=1e-13)
     assert ex.energy_balance_error < 1e-10
