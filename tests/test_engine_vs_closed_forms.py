@@ -158,3 +158,12 @@ def test_inerter_adds_inertia():
     res = netsim.simulate(net, 3 * t_m, dt=t_m / 300)
     assert max_rel_error(res, cf.spring_mass_response(res.t, k, m + b, V).x, C) < TOL
     assert np.allclose(res["b.f"], b * res["car.a"], rtol=1e-9, atol=1e-9)
+
+
+def test_modes_of_the_spring_mass_network():
+    from netsim.linear import modes
+
+    ode = netsim.reduce(netsim.assemble(spring_mass(K_SM, M, V)))
+    eig, _ = modes(ode)
+    assert np.allclose(np.sort(eig.imag), [-np.sqrt(K_SM / M), np.sqrt(K_SM / M)], rtol=1e-12)
+    assert np.allclose(eig.real, 0, atol=1e-9)
