@@ -8,14 +8,15 @@ ISO/TS 18571 (2014) rates a curve C against a reference T on [0, t_end] with fou
 
 * corridor Z: mean over samples of 1 inside the inner corridor (5 % of max|T|), 0 outside the
   outer one (50 %), ((d_o - |C - T|) / (d_o - d_i))^2 between;
-* phase E_P: the time shift (at most 20 % of the interval) maximising the cross-correlation,
-  E_P = 1 - shift / 20 %;
-* magnitude E_M: after the shift and a dynamic time warping, the relative L2 error e_M,
-  E_M = 1 - e_M / 0.5 (floored at 0);
-* slope E_S: the same for the derivatives, E_S = 1 - e_S / 2.
+* phase E_P: the smallest time shift (at most 20 % of the samples) that maximises the
+  cross-correlation, E_P = 1 - shift / 20 %;
+* magnitude E_M: on the shifted curves aligned by dynamic time warping (squared differences,
+  a Sakoe-Chiba band of 10 % of the samples), the relative L1 error e_M, E_M = 1 - e_M / 0.5;
+* slope E_S: the relative L1 error of the derivatives (central differences smoothed over
+  9 samples), E_S = 1 - e_S / 2.
 
-This is netsim's own implementation of those definitions (curves resampled to 400 points for the
-warping); it has not been checked against the standard's reference software.
+This is netsim's own implementation of those definitions; a test compares it with the
+objective-rating-metrics package (a reference implementation, test-only dependency).
 """
 
 from __future__ import annotations
@@ -42,21 +43,23 @@ class Rating:
         return {**asdict(self), "overall": self.overall}
 
 
-N_DTW = 400
+N_MAX = 4000  # longer curves are resampled for the warping, whose cost is n * band
 
 
-def _dtw_path(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _dtw(x: np.ndarray, y: np.ndarray, band: int) -> tuple[np.ndarray, np.ndarray]:
+    """Warping path of x onto y: squared cost, unit steps, |i - j| <= band."""
     n, m = len(x), len(y)
-    cost = np.abs(x[:, None] - y[None, :])
     D = np.full((n + 1, m + 1), np.inf)
     D[0, 0] = 0.0
     for i in range(1, n + 1):
-        diag_up = np.minimum(D[i - 1, :-1], D[i - 1, 1:]) + cost[i - 1]
+        lo, hi = max(1, i - band), min(m, i + band)
+        cost = (x[i - 1] - y[lo - 1 : hi]) ** 2
+        best = np.minimum(D[i - 1, lo - 1 : hi], D[i - 1, lo : hi + 1]) + cost
         row = D[i]
-        for j in range(1, m + 1):  # the left neighbour makes each row sequential
-            v = diag_up[j - 1]
-            left = row[j - 1] + cost[i - 1, j - 1]
-            row[j] = v if v < left else left
+        for j in range(lo, hi + 1):  # the left neighbour makes each row sequential
+            left = row[j - 1] + cost[j - lo]
+            b = best[j - lo]
+            row[j] = b if b < left else left
     i, j, path = n, m, []
     while i > 0 and j > 0:
         path.append((i - 1, j - 1))
@@ -66,34 +69,50 @@ def _dtw_path(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return p[:, 0], p[:, 1]
 
 
+def _smoothed_slope(y: np.ndarray) -> np.ndarray:
+    d = np.gradient(y)
+    out = np.convolve(d, np.ones(9) / 9, mode="same")
+    for k, width in enumerate((1, 3, 5, 7)):  # shorter averages near the ends
+        out[k] = d[:width].mean()
+        out[-1 - k] = d[-width:].mean()
+    return out
+
+
+def _l1_ratio(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.sum(np.abs(a - b)) / max(np.sum(np.abs(b)), 1e-300))
+
+
 def iso18571(t: np.ndarray, ref: np.ndarray, cmp: np.ndarray) -> Rating:
     """Rate ``cmp`` against ``ref`` sampled at ``t`` (the evaluation interval)."""
     ref, cmp = np.asarray(ref, dtype=float), np.asarray(cmp, dtype=float)
+    if len(ref) > N_MAX:
+        idx = np.linspace(0, len(ref) - 1, N_MAX).round().astype(int)
+        ref, cmp = ref[idx], cmp[idx]
     peak = max(float(np.max(np.abs(ref))), 1e-300)
     d_i, d_o = 0.05 * peak, 0.5 * peak
     diff = np.abs(cmp - ref)
-    z = np.where(diff <= d_i, 1.0, np.where(diff >= d_o, 0.0, ((d_o - diff) / (d_o - d_i)) ** 2))
+    z = np.where(diff < d_i, 1.0, np.where(diff > d_o, 0.0, ((d_o - diff) / (d_o - d_i)) ** 2))
     corridor = float(np.mean(z))
     n = len(ref)
-    max_shift = int(0.2 * n)
-    best, shift = -np.inf, 0
-    for s in range(-max_shift, max_shift + 1):
-        a, b = (ref[s:], cmp[: n - s]) if s >= 0 else (ref[: n + s], cmp[-s:])
-        if len(a) < 3 or np.std(a) == 0 or np.std(b) == 0:
-            continue
-        rho = float(np.corrcoef(a, b)[0, 1])
-        if rho > best:
-            best, shift = rho, s
-    phase = max(0.0, 1.0 - abs(shift) / max(max_shift, 1))
-    a, b = (ref[shift:], cmp[: n - shift]) if shift >= 0 else (ref[: n + shift], cmp[-shift:])
-    idx = np.linspace(0, len(a) - 1, min(N_DTW, len(a))).round().astype(int)
-    a, b = a[idx], b[idx]
-    ia, ib = _dtw_path(a, b)
-    e_m = float(np.linalg.norm(a[ia] - b[ib]) / max(np.linalg.norm(a[ia]), 1e-300))
-    magnitude = max(0.0, 1.0 - e_m / 0.5)
-    da, db = np.gradient(a), np.gradient(b)
-    e_s = float(np.linalg.norm(da - db) / max(np.linalg.norm(da), 1e-300))
-    slope = max(0.0, 1.0 - e_s / 2.0)
+    allowance = 0.2 * n
+    best, shift = np.corrcoef(ref, cmp)[0, 1], 0
+    for s in range(1, int(allowance) + 1):  # smallest shift wins a tie
+        for a, b, sign in ((ref[:-s], cmp[s:], 1), (ref[s:], cmp[:-s], -1)):
+            if np.std(a) > 0 and np.std(b) > 0:
+                rho = float(np.corrcoef(a, b)[0, 1])
+                if rho > best:
+                    best, shift = rho, sign * s
+    phase = 1.0 if shift == 0 else max(0.0, 1.0 - abs(shift) / allowance)
+    s = abs(shift)
+    if shift > 0:
+        a, b = ref[:-s], cmp[s:]
+    elif shift < 0:
+        a, b = ref[s:], cmp[:-s]
+    else:
+        a, b = ref, cmp
+    ib, ia = _dtw(b, a, int(np.ceil(0.1 * len(a))) - 1)
+    magnitude = max(0.0, 1.0 - _l1_ratio(b[ib], a[ia]) / 0.5)
+    slope = max(0.0, 1.0 - _l1_ratio(_smoothed_slope(b), _smoothed_slope(a)) / 2.0)
     return Rating(corridor, phase, magnitude, slope)
 
 
