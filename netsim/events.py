@@ -41,13 +41,15 @@ def locate(
     t_grid: np.ndarray,
     Y_grid: np.ndarray,
     dense: Callable[[float], np.ndarray],
+    vals: np.ndarray | None = None,
 ) -> list[float]:
     """Times where ``g(t, y(t))`` crosses zero in ``direction`` (+1 rising, -1 falling, 0 both).
 
     ``t_grid``/``Y_grid`` are the solver's steps (columns of states); ``dense(t)`` the state at
-    any time in the run.
+    any time in the run; ``vals`` the values of g on the grid when already known.
     """
-    vals = np.array([g(t, Y_grid[:, k]) for k, t in enumerate(t_grid)])
+    if vals is None:
+        vals = np.array([g(t, Y_grid[:, k]) for k, t in enumerate(t_grid)])
     floor = NOISE * max(float(np.max(np.abs(vals), initial=0.0)), 1e-300)
     roots: list[float] = []
     last_k, last_sign = None, 0

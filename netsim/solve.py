@@ -120,8 +120,9 @@ def simulate(
         t_grid, Y_grid, dense, ev = _run_exact(ode, t_end, events, t_eval)
     else:
         t_grid, Y_grid, dense, ev = _run_ivp(ode, t_end, method, rtol, atol, events, progress)
+    grid_values = _crush_and_rebound_on_grid(ode, max_crush_of, masses, t_grid, Y_grid)
     for e in found:
-        times = locate(_bare(ode, e), e.direction, t_grid, Y_grid, dense)
+        times = locate(_bare(ode, e), e.direction, t_grid, Y_grid, dense, grid_values[e.name])
         ev[e.name] = _at(dense, times, len(ode.y0))
     if t_eval is None:
         t_out, Y_out = t_grid, Y_grid
@@ -230,6 +231,27 @@ def _run_ivp(ode, t_end, method, rtol, atol, events, progress):
         )
     ev = {e.name: (te, ye) for e, te, ye in zip(events, sol.t_events or [], sol.y_events or [])}
     return sol.t, sol.y, sol.sol, ev
+
+
+def _crush_and_rebound_on_grid(ode, targets, masses, t_grid, Y_grid) -> dict[str, np.ndarray]:
+    """The built-in events' functions on the whole grid, by blocks of instants (vectorised)."""
+    names = ode.dae.node_names
+    index = {n: (g, k) for g in ode.dae.groups for k, n in enumerate(g.names)}
+    out: dict[str, list[np.ndarray]] = {}
+    step = max(1, 2_000_000 // max(ode.dae.n_nodes, 1))
+    for lo in range(0, len(t_grid), step):
+        sl = slice(lo, lo + step)
+        _, v, a, _ = ode.motion(t_grid[sl], Y_grid[:, sl])
+        for target in targets:
+            if target in names:
+                rate = v[names.index(target)]
+            else:
+                g, k = index[target]
+                rate = v[g.nodes[k, 0]] - v[g.nodes[k, 1]]
+            out.setdefault(f"max_crush:{target}", []).append(rate)
+            if target in masses:
+                out.setdefault(f"rebound:{target}", []).append(a[names.index(target)])
+    return {k: np.concatenate(v) for k, v in out.items()}
 
 
 def _at(dense, times: list[float], n: int) -> tuple[np.ndarray, np.ndarray]:
