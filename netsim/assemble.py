@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from netsim.elements.base import Element
+from netsim.elements.base import DENSE_LIMIT, Element
 from netsim.errors import NetsimError
 from netsim.network import Network
 
@@ -65,15 +65,22 @@ class DAE:
             total += g.node_forces(x, v, self._z(z, g, sl), t)
         return total
 
-    def jacobians(self, x, v, z, t) -> tuple[sp.csr_matrix, sp.csr_matrix]:
-        """dF/dx [N/m] and dF/dv [N s/m] at one instant, sparse (n_nodes, n_nodes)."""
-        jx = sp.csr_matrix((self.n_nodes, self.n_nodes))
-        jv = sp.csr_matrix((self.n_nodes, self.n_nodes))
+    def jacobians(self, x, v, z, t):
+        """dF/dx [N/m] and dF/dv [N s/m] at one instant: dense arrays for small networks
+        (``DENSE_LIMIT`` nodes), sparse CSR matrices otherwise."""
+        n = self.n_nodes
+        dense = n <= DENSE_LIMIT
+        jx = np.zeros((n, n)) if dense else sp.csr_matrix((n, n))
+        jv = np.zeros((n, n)) if dense else sp.csr_matrix((n, n))
         for g, sl in self.element_slices:
             gx, gv = g.jacobians(x, v, self._z(z, g, sl), t)
-            jx = jx + gx
-            jv = jv + gv
-        return jx.tocsr(), jv.tocsr()
+            if dense:
+                jx += gx.toarray() if sp.issparse(gx) else gx
+                jv += gv.toarray() if sp.issparse(gv) else gv
+            else:
+                jx = jx + sp.csr_matrix(gx)
+                jv = jv + sp.csr_matrix(gv)
+        return (jx, jv) if dense else (jx.tocsr(), jv.tocsr())
 
     def state_rates(self, x, v, z, t) -> np.ndarray:
         out = np.empty_like(z)

@@ -22,9 +22,11 @@ of the energy account, integrated with the motion so the balance is as accurate 
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 import scipy.sparse as sp
 import scipy.sparse.csgraph as csgraph
 import scipy.sparse.linalg as spla
@@ -127,6 +129,18 @@ def check_structure(dae: DAE, roles: Roles) -> None:
         )
 
 
+class DenseLU:
+    """LU factors of a small dense matrix with the ``solve`` method of SuperLU."""
+
+    def __init__(self, a: np.ndarray) -> None:
+        with warnings.catch_warnings():  # a singular matrix is diagnosed by the caller
+            warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
+            self.lu, self.piv = scipy.linalg.lu_factor(a, check_finite=False)
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        return scipy.linalg.lu_solve((self.lu, self.piv), b, check_finite=False)
+
+
 class ReducedODE:
     """The explicit ODE of a DAE, with the maps back to every node's motion.
 
@@ -210,23 +224,32 @@ class ReducedODE:
     def _u_jacobian(self, x, v, z, t):
         jx, jv = self.dae.jacobians(x, v, z, t)
         r = self.roles
+        if isinstance(jx, np.ndarray):
+            return np.hstack([jv[:, r.first_order], jx[:, r.algebraic]]), jx, jv
         Fu = sp.hstack([jv[:, r.first_order], jx[:, r.algebraic]]).tocsr()
         return Fu, jx, jv
 
     def _factor_u(self, x, v, z, t):
         """LU of dF_Z/du at one instant; a singular one is a ReductionError naming nodes."""
         Fu, _, _ = self._u_jacobian(x, v, z, t)
-        Ju = Fu[self._Z].tocsc()
-        try:
-            lu = spla.splu(Ju)
-            diag = np.abs(lu.U.diagonal())
-            ok = bool(np.all(np.isfinite(diag)) and diag.min() > 1e-12 * max(1.0, abs(Ju).max()))
-        except RuntimeError:
-            ok = False
-        if not ok:
-            self._raise_singular(Ju.toarray() if Ju.shape[0] <= 2000 else None)
+        Ju = Fu[self._Z]
+        scale = max(1.0, float(abs(Ju).max()))
+        if isinstance(Ju, np.ndarray):
+            lu = DenseLU(Ju)
+            diag = np.abs(np.diag(lu.lu))
+        else:
+            Ju = Ju.tocsc()
+            try:
+                lu = spla.splu(Ju)
+                diag = np.abs(lu.U.diagonal())
+            except RuntimeError:
+                diag = np.zeros(1)
+        if not (np.all(np.isfinite(diag)) and diag.min() > 1e-12 * scale):
+            dense = Ju if isinstance(Ju, np.ndarray) else Ju.toarray()
+            self._raise_singular(dense if dense.shape[0] <= 2000 else None)
         if self.linear:
             self._u_lu, self._Fu = lu, small_dense(Fu)
+        self._u_scale = float(abs(Ju).max())  # size of the balances' terms per unit of u
         return lu
 
     def _raise_singular(self, dense):
@@ -257,12 +280,17 @@ class ReducedODE:
             return u
         for j in range(x.shape[1]):  # Newton, one instant at a time
             xj, vj, zj, tj = x[:, j : j + 1], v[:, j : j + 1], z[:, j : j + 1], t[j : j + 1]
+            g = self.dae.forces(xj, vj, zj, tj)[Z]
             for _ in range(30):
-                g = self.dae.forces(xj, vj, zj, tj)[Z]
-                du = self._factor_u(xj, vj, zj, tj).solve(g)
-                u[:, j : j + 1] -= du
+                lu = self._factor_u(xj, vj, zj, tj)
+                # round-off of the balances: their terms are about |dF/du| |u| in size
+                tol = 1e-11 * self._u_scale * max(1.0, float(np.max(np.abs(u[:, j]))))
+                if np.max(np.abs(g)) <= tol:
+                    break
+                u[:, j : j + 1] -= lu.solve(g)
                 self._set_u(xj, vj, u[:, j : j + 1])
-                if np.max(np.abs(du)) <= 1e-12 * max(1.0, np.max(np.abs(u[:, j]))):
+                g = self.dae.forces(xj, vj, zj, tj)[Z]
+                if np.max(np.abs(g)) <= tol:
                     break
             else:
                 raise SolverError(
@@ -355,7 +383,7 @@ class ReducedODE:
             return self._jac_const
         tt = np.array([t])
         x, v, z, _ = self.complete(tt, y[:, None])
-        Fu, jx, jv = self._u_jacobian(x, v, z, tt)
+        Fu, jx, jv = (sp.csr_matrix(m) for m in self._u_jacobian(x, v, z, tt))
         r, Z = self.roles, self._Z
         if self.n1 + self.n0:
             Gy = (jx[Z] @ self._Px + jv[Z] @ self._Pv).tocsc()

@@ -80,8 +80,10 @@ class Parameter:
 DENSE_LIMIT = 64
 
 
-def small_dense(mat: sp.spmatrix) -> np.ndarray | sp.csr_matrix:
+def small_dense(mat) -> np.ndarray | sp.csr_matrix:
     """Dense for small networks, where numpy's matmul is ~10x cheaper than a sparse one."""
+    if isinstance(mat, np.ndarray):
+        return mat
     return mat.toarray() if max(mat.shape) <= DENSE_LIMIT else mat.tocsr()
 
 
@@ -141,7 +143,8 @@ class Element:
     def jacobians(
         self, x: np.ndarray, v: np.ndarray, z: np.ndarray, t: np.ndarray
     ) -> tuple[sp.csr_matrix, sp.csr_matrix]:
-        """d(node_forces)/dx and d(node_forces)/dv at one instant (k = 1), sparse."""
+        """d(node_forces)/dx and d(node_forces)/dv at one instant (k = 1): sparse matrices,
+        or dense arrays for small networks (the assembler accepts both)."""
         zero = sp.csr_matrix((self.n_nodes, self.n_nodes))
         return zero, zero
 
@@ -216,6 +219,8 @@ class TwoNodeElement(Element):
         dfd, dfr = self.law_jacobian(d, rate, z, t)
         dfd = np.broadcast_to(dfd, d.shape)[:, 0]
         dfr = np.broadcast_to(dfr, d.shape)[:, 0]
+        if isinstance(self.A, np.ndarray):  # small network: dense is far cheaper
+            return -(self.AT * dfd) @ self.A, -(self.AT * dfr) @ self.A
         A = self.A_sparse
         return -(A.T @ sp.diags(dfd) @ A).tocsr(), -(A.T @ sp.diags(dfr) @ A).tocsr()
 
