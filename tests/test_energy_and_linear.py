@@ -99,9 +99,9 @@ def test_linear_chain_matches_matrix_exponential(method):
     assert worst / scale < 1e-6
 
 
-def test_stiff_network_needs_no_method_choice():
-    """A 1 g mass between 1e6 N/m springs next to an 873 kg car: the default copes."""
-    net = (
+def stiff_network() -> netsim.Network:
+    """A 1 g mass between 1e6 N/m springs next to an 873 kg car (a 7 kHz mode)."""
+    return (
         netsim.Network("stiff")
         .mass("car", 873.0, v0=9.86)
         .mass("tiny", 1e-3)
@@ -109,8 +109,13 @@ def test_stiff_network_needs_no_method_choice():
         .spring("k1", "car", "tiny", 1e6)
         .spring("k2", "tiny", "pole", 1e6)
     )
+
+
+def test_stiff_network_needs_no_method_choice():
+    """A 1 g mass between 1e6 N/m springs next to an 873 kg car: the default copes."""
+    net = stiff_network()
     res = netsim.simulate(net, 0.3, dt=1e-3)
-    assert res.info["method"] == "exact"  # the fast mode turns 13,000 rad over the run
+    assert res.info["method"] == "exact"  # linear: its 7 kHz mode costs the exact flow nothing
     # Nearly two 1e6 springs in series: the car sees 5e5 N/m.
     from netsim import closed_forms as cf
 
@@ -122,15 +127,8 @@ def test_stiff_network_needs_no_method_choice():
 
 
 def test_stiff_network_time_stepper_agrees_with_exact():
-    """The same stiff network, shorter run, through solve_ivp's Radau: both methods agree."""
-    net = (
-        netsim.Network("stiff")
-        .mass("car", 873.0, v0=9.86)
-        .mass("tiny", 1e-3)
-        .fixed("pole")
-        .spring("k1", "car", "tiny", 1e6)
-        .spring("k2", "tiny", "pole", 1e6)
-    )
+    """The same stiff network, shorter run, through solve_ivp's DOP853: both methods agree."""
+    net = stiff_network()
     ex = netsim.simulate(net, 0.01, dt=1e-4, method="exact")
     ts = netsim.simulate(net, 0.01, dt=1e-4, method="DOP853", rtol=1e-10, atol=1e-13)
     assert np.max(np.abs(ex["tiny.x"] - ts["tiny.x"])) < 1e-7 * np.max(np.abs(ex["tiny.x"]))
