@@ -167,3 +167,15 @@ def test_console_script_cold_start_and_error_without_traceback(tmp_path):
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert proc.stderr.count("\n") == 1 and "missing.yaml" in proc.stderr
+
+
+def test_simulate_cli_options(tmp_path):
+    out = tmp_path / "r.csv"
+    model = ROOT / "models" / "kelvin-raw.yaml"
+    assert main(["simulate", str(model), "--t-end", "150 ms", "--method", "DOP853",
+                 "--rtol", "1e-10", "--atol", "1e-13", "--out", str(out)]) == 0
+    data = read_csv(out)
+    assert data["t"][-1] == pytest.approx(0.15)
+    k, c = 297392.0, 3223.0
+    exact = cf.kelvin_response(data["t"], k, c, 873.0, 10.8).x
+    assert np.max(np.abs(data["car.x"] - exact)) < 1e-7
