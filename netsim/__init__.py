@@ -10,13 +10,14 @@ Conventions: SI units; one axis with +x toward the obstacle; a two-node element'
 from netsim import closed_forms
 from netsim.assemble import DAE, assemble
 from netsim.elements import Element, Parameter, TwoNodeElement, element_types, register
-from netsim.errors import NetsimError, ReductionError, SolverError
+from netsim.errors import AccuracyError, NetsimError, ReductionError, SolverError
 from netsim.network import Network, Node
 from netsim.reduce import ReducedODE, reduce
 from netsim.results import Results
 from netsim.solve import Event, max_crush, simulate
 
 __all__ = [
+    "AccuracyError",
     "DAE",
     "Element",
     "Event",

@@ -89,29 +89,44 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
         cols = [f"{m}.{q}" for q in "xva" for m in res.masses]
         data = {"t": res.t, **res.data}
-        _write_atomic(args.plot, lambda p: plot_columns(data, cols, p, title=model.spec.name))
+        marks = {f"{m}.x": res.max_crush(m)[::-1] for m in res.masses if m in res.crush}
+        _write_atomic(
+            args.plot, lambda p: plot_columns(data, cols, p, title=model.spec.name, marks=marks)
+        )
         print(f"wrote {args.plot}")
     return 0
 
 
 def summary(name: str, net, res) -> str:
-    """The table ``netsim simulate`` prints: crush, its time and rebound for every mass."""
+    """The table ``netsim simulate`` prints for every mass: the maximum (largest) crush and its
+    time, the first peak and its time, the rebound velocity and its time; then the energy
+    balance, and the solver's warnings and fallbacks."""
     lines = [
         f"{name}: {len(net.nodes)} nodes, {len(net.elements)} elements, "
         f"method {res.info.get('method')}, t_end {res.t[-1]:g} s",
-        f"{'mass':<12}{'max crush [m]':>15}{'at [ms]':>10}{'rebound v [m/s]':>17}{'at [ms]':>10}",
+        f"{'mass':<12}{'max crush [m]':>15}{'at [ms]':>10}{'first peak [m]':>16}{'at [ms]':>10}"
+        f"{'rebound v [m/s]':>17}{'at [ms]':>10}",
     ]
+
+    def num(value: float, fmt: str, scale: float = 1.0) -> str:
+        return "-" if math.isnan(value) else format(value * scale, fmt)
+
     for m in res.masses:
+        if m not in res.crush:
+            continue
         C, t_m = res.max_crush(m)
+        P, t_p = res.first_peak(m)
         v_r, t_r = res.rebound(m)
-        rb = "-" if math.isnan(v_r) else f"{v_r:.4f}"
-        tr = "-" if math.isnan(t_r) else f"{t_r * 1e3:.2f}"
-        found = f"max_crush:{m}" in res.events and len(res.events[f"max_crush:{m}"])
         lines.append(
-            f"{m:<12}{C:>15.6f}{t_m * 1e3:>10.2f}{rb:>17}{tr:>10}"
-            + ("" if found else "   (no rebound: largest sampled crush)")
+            f"{m:<12}{C:>15.6f}{t_m * 1e3:>10.2f}{num(P, '.6f'):>16}{num(t_p, '.2f', 1e3):>10}"
+            f"{num(v_r, '.4f'):>17}{num(t_r, '.2f', 1e3):>10}"
+            + ("   (still rising at the end of the run)" if res.max_crush_at_end(m) else "")
         )
     lines.append(f"energy balance error: {res.energy_balance_error:.2e} (relative)")
+    if "fallback" in res.info:
+        lines.append(f"note: {res.info['fallback']}")
+    for w in res.info.get("warnings", []):
+        lines.append(f"warning: {w}")
     return "\n".join(lines)
 
 
@@ -497,7 +512,7 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except NetsimError as exc:
         print(f"netsim: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+        return getattr(exc, "exit_status", EXIT_USAGE)
     except KeyboardInterrupt:
         print("netsim: interrupted", file=sys.stderr)
         return 130

@@ -1,68 +1,162 @@
-"""Locating crossings (maximum crush, rebound) on a finished run's dense solution.
+"""Events of a run: their identities, and locating their crossings on a finished run.
 
-solve_ivp's own event search brackets each root between the step's two end values and then
-searches the interpolant; a function that hovers at round-off level around zero (the
-acceleration of a mass the crash wave has not reached yet) makes those disagree and the search
-fail.  Here a sign only counts once |g| exceeds a noise floor (``NOISE`` times its largest value
-over the run), and the bracket is refined by bisection on the dense solution down to
-``XTOL`` of the step (bisection, not Brent: it needs no derivative smoothness and no scipy.optimize
-import, and 50 halvings cost a few milliseconds).
+Built-in events have typed identities, named in results as ``crush_peak:TARGET`` and
+``rebound:NODE``:
+
+* :class:`CrushPeak`: a maximum of a crush, where the target's velocity (a node: its position is
+  its crush) or deflection rate (a two-node element: its deflection) falls through zero;
+* :class:`Rebound`: where a mass's acceleration rises through zero (its velocity is at a
+  minimum: after the maximum crush, the separation velocity of the paper's section 3).
+
+Crossings are located on samples of a function along the run (a sign only counts once |g|
+exceeds a noise floor, ``NOISE`` times its largest value, so a function hovering at round-off,
+like the acceleration of a mass the crash has not reached yet, makes no crossings) and refined
+in every bracket at once by the Illinois variant of regula falsi, down to ``XTOL`` of the run.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
 NOISE = 1e-9
 XTOL = 1e-15
+TIE = 1e-9  # peaks within this fraction of the crush scale are equal: the first one counts
 
 
-def bisect(f: Callable[[float], float], a: float, b: float) -> float:
-    """A root of f in [a, b] where f(a) and f(b) have opposite signs."""
-    fa = f(a)
-    width = b - a
-    while b - a > XTOL * max(width, abs(b)):
-        mid = 0.5 * (a + b)
-        fm = f(mid)
-        if fm == 0.0:
-            return mid
-        if (fm > 0) == (fa > 0):
-            a, fa = mid, fm
-        else:
-            b = mid
-    return 0.5 * (a + b)
+@dataclass(frozen=True)
+class CrushPeak:
+    """Maxima of the crush of ``target`` (a node's position, an element's deflection) [m]."""
+
+    target: str
+    direction = -1.0
+
+    @property
+    def name(self) -> str:
+        return f"crush_peak:{self.target}"
 
 
-def locate(
+@dataclass(frozen=True)
+class Rebound:
+    """Minima of the velocity of mass ``node`` (its acceleration rises through zero)."""
+
+    node: str
+    direction = 1.0
+
+    @property
+    def name(self) -> str:
+        return f"rebound:{self.node}"
+
+
+@dataclass
+class CrushHistory:
+    """What a run found of one crush: every peak, and the crush at the run's two ends.
+
+    ``peak_times`` [s], ``peak_values`` [m]; ``start`` and ``end``: (time [s], crush [m]).
+    """
+
+    target: str
+    peak_times: np.ndarray
+    peak_values: np.ndarray
+    start: tuple[float, float]
+    end: tuple[float, float]
+
+    def largest(self) -> tuple[float, float, bool]:
+        """(largest crush [m], its time [s], True when it is the run's end, still rising).
+
+        The largest of the peaks and the two ends; peaks equal to ``TIE`` of the crush scale
+        (an undamped oscillation repeats its peak) count as one, the first.
+        """
+        values = np.concatenate([[self.start[1]], self.peak_values, [self.end[1]]])
+        times = np.concatenate([[self.start[0]], self.peak_times, [self.end[0]]])
+        scale = max(float(np.max(np.abs(values))), 1e-300)
+        best = float(np.max(values))
+        k = int(np.flatnonzero(values >= best - TIE * scale)[0])
+        return float(values[k]), float(times[k]), k == len(values) - 1 and k > 0
+
+    def first_peak(self) -> tuple[float, float]:
+        """(crush [m], time [s]) of the first peak; (nan, nan) when the crush never peaks."""
+        if len(self.peak_times) == 0:
+            return float("nan"), float("nan")
+        return float(self.peak_values[0]), float(self.peak_times[0])
+
+
+def brackets(vals: np.ndarray, direction: float) -> tuple[np.ndarray, np.ndarray]:
+    """Indices (i, j) of consecutive significant samples between which ``vals`` changes sign
+    in ``direction`` (+1 rising, -1 falling, 0 both)."""
+    vals = np.asarray(vals, dtype=float)
+    floor = NOISE * max(float(np.max(np.abs(vals), initial=0.0)), 1e-300)
+    sig = np.flatnonzero(np.abs(vals) > floor)
+    if len(sig) < 2:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    sign = np.sign(vals[sig])
+    change = np.flatnonzero(sign[1:] != sign[:-1]) + 1
+    if direction:
+        change = change[sign[change] == np.sign(direction)]
+    return sig[change - 1], sig[change]
+
+
+def illinois(
+    f: Callable[[np.ndarray], np.ndarray],
+    a: np.ndarray,
+    b: np.ndarray,
+    fa: np.ndarray,
+    fb: np.ndarray,
+    xtol: float = XTOL,
+    max_iter: int = 200,
+) -> np.ndarray:
+    """Roots of f in every bracket [a_k, b_k] at once (f(a) f(b) < 0), vectorised.
+
+    ``f`` takes the array of trial points, one per bracket.  Illinois regula falsi converges
+    superlinearly and never leaves its bracket; a bisection step every few iterations bounds
+    the worst case.
+    """
+    a, b = np.array(a, dtype=float), np.array(b, dtype=float)
+    fa, fb = np.array(fa, dtype=float), np.array(fb, dtype=float)
+    tol = xtol * np.maximum(np.abs(b), b - a) + 1e-300
+    side = np.zeros(len(a), dtype=np.int8)
+    for it in range(max_iter):
+        open_ = (b - a) > tol
+        if not open_.any():
+            break
+        with np.errstate(invalid="ignore", divide="ignore"):
+            c = (a * fb - b * fa) / (fb - fa)
+        bad = ~np.isfinite(c) | (c <= a) | (c >= b) | (it % 8 == 7)
+        c = np.where(bad, 0.5 * (a + b), c)
+        fc = f(c)
+        exact = fc == 0
+        left = np.sign(fc) == np.sign(fa)  # root in [c, b]
+        a_new = np.where(left, c, a)
+        b_new = np.where(left, b, c)
+        fa_new = np.where(left, fc, np.where(side == -1, fa / 2, fa))
+        fb_new = np.where(left, np.where(side == 1, fb / 2, fb), fc)
+        side = np.where(left, 1, -1).astype(np.int8)
+        a = np.where(open_, np.where(exact, c, a_new), a)
+        b = np.where(open_, np.where(exact, c, b_new), b)
+        fa = np.where(open_, np.where(exact, 0.0, fa_new), fa)
+        fb = np.where(open_, np.where(exact, 0.0, fb_new), fb)
+    # the end with the smaller |f| (regula falsi may pin one end at the root)
+    return np.where(np.abs(fa) <= np.abs(fb), a, b)
+
+
+def locate_user(
     g: Callable[[float, np.ndarray], float],
     direction: float,
     t_grid: np.ndarray,
     Y_grid: np.ndarray,
-    dense: Callable[[float], np.ndarray],
-    vals: np.ndarray | None = None,
-) -> list[float]:
-    """Times where ``g(t, y(t))`` crosses zero in ``direction`` (+1 rising, -1 falling, 0 both).
+    dense: Callable[[np.ndarray], np.ndarray],
+) -> np.ndarray:
+    """Crossing times of a user event ``g(t, y)`` (a Python function of one instant) on the
+    samples ``t_grid``/``Y_grid``, refined on ``dense`` (states at an array of times)."""
+    vals = np.array([g(t, Y_grid[:, k]) for k, t in enumerate(t_grid)])
+    i, j = brackets(vals, direction)
+    if len(i) == 0:
+        return np.zeros(0)
 
-    ``t_grid``/``Y_grid`` are the solver's steps (columns of states); ``dense(t)`` the state at
-    any time in the run; ``vals`` the values of g on the grid when already known.
-    """
-    if vals is None:
-        vals = np.array([g(t, Y_grid[:, k]) for k, t in enumerate(t_grid)])
-    floor = NOISE * max(float(np.max(np.abs(vals), initial=0.0)), 1e-300)
-    roots: list[float] = []
-    last_k, last_sign = None, 0
-    for k, val in enumerate(vals):
-        if abs(val) <= floor:
-            continue
-        sign = 1 if val > 0 else -1
-        if last_sign and sign != last_sign and (direction == 0 or sign == np.sign(direction)):
-            a, b = t_grid[last_k], t_grid[k]
-            fa, fb = g(a, dense(a)), g(b, dense(b))
-            if fa * fb < 0:
-                roots.append(bisect(lambda t: g(t, dense(t)), a, b))
-            else:  # the interpolant disagrees with the step values: keep the nearer end
-                roots.append(b if abs(fb) < abs(fa) else a)
-        last_k, last_sign = k, sign
-    return roots
+    def f(ts: np.ndarray) -> np.ndarray:
+        Y = dense(ts)
+        return np.array([g(t, Y[:, k]) for k, t in enumerate(ts)])
+
+    return illinois(f, t_grid[i], t_grid[j], vals[i], vals[j])

@@ -8,11 +8,10 @@ IdentificationError says so instead of returning a number.
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import brentq, least_squares
 
 from netsim import closed_forms as cf
 from netsim.errors import NetsimError
-from netsim.events import bisect
 
 
 class IdentificationError(NetsimError):
@@ -60,7 +59,7 @@ def kelvin_from_crush(C: float, t_m: float, V: float, m: float) -> dict[str, flo
             f"C/(V0 t_m) = {ratio:.3f} but no Kelvin model exceeds 2/pi = {2 / np.pi:.3f}: the "
             "crush is too large for its time; use a Maxwell or hybrid model"
         )
-    zeta = bisect(lambda z: _kelvin_ratio(z) - ratio, 0.0, 50.0)
+    zeta = brentq(lambda z: _kelvin_ratio(z) - ratio, 0.0, 50.0, xtol=1e-15, rtol=1e-15)
     wn = cf.kelvin_max_crush(1.0, 2 * zeta, 1.0, 1.0)[1] / t_m
     k = wn**2 * m
     return {"k": k, "c": 2 * zeta * np.sqrt(k * m), "zeta": zeta, "f": wn / (2 * np.pi)}

@@ -2,21 +2,45 @@
 
 A network whose elements are all linear, time-invariant and without internal states reduces to
 ``s' = J s + b`` for its motion states ``s``.  With ``w = [s, 1]`` that is ``w' = Jh w``, so
-``w(t + h) = expm(Jh h) w(t)`` exactly, whatever the stiffness.  The energy quadratures
-(dissipated power and the power of sources, quadratic forms ``w^T Q w`` of the state) are
-integrated exactly too, with Van Loan's block matrix exponential (C. F. Van Loan, "Computing
-integrals involving the matrix exponential", IEEE TAC 23, 1978).
+``w(t + h) = expm(Jh h) w(t)`` exactly, whatever the stiffness: ``Jh`` has the network's own
+eigenvalues (and a zero), all with Re <= 0 for a passive network, so its exponential cannot
+overflow, and a fast decay is simply a small number.
+
+Every node's position is an affine map of the state, ``x = Cx w`` (the zero-mass balances are
+linear), so velocities and accelerations are exact too: ``v = Cx Jh w``, ``a = Cx Jh^2 w``.
+
+The energy quadratures (dissipated power and power of sources, quadratic forms ``w^T Q w``)
+are integrated step by step with 6-point Gauss-Legendre rules on the exact flow.  The grid is
+fine enough that every live mode turns by at most ``KAPPA`` radians a step, where the rule is
+exact to round-off; the same samples, with the step's ends, carry an interpolating polynomial
+of every event function that is exact to round-off too, so that events are located on the
+exact flow at the cost of polynomial evaluations.  A fast mode is followed only while it is
+alive (above ``TINY`` of its scale): after that the grid coarsens.
 """
 
 from __future__ import annotations
 
-import functools
-from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 
+from netsim.errors import NetsimError
 from netsim.reduce import ReducedODE
+
+KAPPA = 0.2  # |lambda| h of the fastest live mode: 31 samples a period of an oscillation
+TINY = 1e-16  # a mode below this fraction of its scale is dead: nothing can see it
+MIN_STEPS = 2000  # at least this many steps over a run (output resolution of crossings)
+MAX_POINTS = 2_000_000  # grid points; beyond, the run is refused (events sample 8 a step)
+GAP_RTOL = 1e-9  # steps equal to this are one step (uniform grids differ by round-off only)
+
+_x, _w = np.polynomial.legendre.leggauss(6)
+GL_NODES, GL_WEIGHTS = (_x + 1) / 2, _w / 2  # on [0, 1]
+# Sample points of a step, in [0, 1]: its start, the Gauss nodes, its end.
+NODES = np.concatenate([[0.0], GL_NODES, [1.0]])
+_d = NODES[:, None] - NODES[None, :]
+np.fill_diagonal(_d, 1.0)
+BARY = 1.0 / np.prod(_d, axis=1)  # barycentric weights of polynomial interpolation on NODES
 
 
 def is_lti(ode: ReducedODE) -> bool:
@@ -38,17 +62,52 @@ def modes(ode: ReducedODE) -> tuple[np.ndarray, np.ndarray]:
     return np.linalg.eig(J)
 
 
-def _power_forms(ode: ReducedODE, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Q with p(s) = [s,1]^T Q [s,1], from p at 0, +e_i, -e_i, e_i + e_j (exact: p is quadratic)."""
+@dataclass
+class LinearSystem:
+    """``w' = Jh w`` with ``w = [s, 1]``; node positions ``Cx w`` [m]; powers ``w^T Q w`` [W]."""
+
+    Jh: np.ndarray
+    Cx: np.ndarray  # (n_nodes, n + 1)
+    Qd: np.ndarray  # dissipated power form
+    Qs: np.ndarray  # power of sources form
+
+    @property
+    def Cv(self) -> np.ndarray:
+        return self.Cx @ self.Jh
+
+    @property
+    def Ca(self) -> np.ndarray:
+        return self.Cx @ self.Jh @ self.Jh
+
+
+def linear_system(ode: ReducedODE) -> LinearSystem:
+    """The exact affine maps of an LTI network (see the module docstring)."""
+    n = ode.n_motion
+    J, b = state_space(ode)
+    Jh = np.zeros((n + 1, n + 1))
+    Jh[:n, :n] = J
+    Jh[:n, n] = b
+    # Columns: the state unit vectors, then the zero state (the affine part).
+    Y = np.zeros((len(ode.y0), n + 1))
+    Y[:n, :n] = np.eye(n)
+    x = ode.complete(np.zeros(n + 1), Y)[0]
+    Cx = x - x[:, n : n + 1]
+    Cx[:, n] = x[:, n]
+    Qd, Qs = _power_forms(ode, Cx, Jh)
+    return LinearSystem(Jh, Cx, Qd, Qs)
+
+
+def _power_forms(ode: ReducedODE, Cx: np.ndarray, Jh: np.ndarray):
+    """Q with p(w) = w^T Q w, from p at 0, +e_i, -e_i, e_i + e_j (exact: p is quadratic)."""
+    n = Jh.shape[0] - 1
     eye = np.eye(n)
     iu, ju = np.triu_indices(n, 1)
     S = np.hstack([np.zeros((n, 1)), eye, -eye, eye[:, iu] + eye[:, ju]])
-    Y = np.zeros((len(ode.y0), S.shape[1]))
-    Y[:n] = S
+    W = np.vstack([S, np.ones((1, S.shape[1]))])
     t = np.zeros(S.shape[1])
-    x, v, z, _ = ode.complete(t, Y)
+    x, v = Cx @ W, Cx @ Jh @ W
     forms = []
-    for p in ode.dae.powers(x, v, z, t):
+    for p in ode.dae.powers(x, v, np.zeros((0, S.shape[1])), t):
         p = np.asarray(p, dtype=float) * np.ones(S.shape[1])
         p0, pp, pm, pij = p[0], p[1 : n + 1], p[n + 1 : 2 * n + 1], p[2 * n + 1 :]
         A = np.diag((pp + pm) / 2 - p0)
@@ -65,61 +124,161 @@ def _power_forms(ode: ReducedODE, n: int) -> tuple[np.ndarray, np.ndarray]:
     return forms[0], forms[1]
 
 
-def solve_exact(
-    ode: ReducedODE, t_end: float, n_grid: int = 2000
-) -> tuple[np.ndarray, np.ndarray, Callable[[float], np.ndarray]]:
-    """The exact flow on a uniform grid of ``n_grid`` steps over [0, t_end], and a dense solution.
+def step_limits(Jh: np.ndarray, w0: np.ndarray, t_end: float) -> tuple[np.ndarray, np.ndarray]:
+    """(times, steps): from ``times[i]`` on, steps of at most ``steps[i]`` [s] resolve every
+    mode still alive.  A mode's amplitude in w, w' and w'' is bounded from its eigenvector and
+    the initial state; it dies when that falls below TINY of the component's scale."""
+    base = t_end / MIN_STEPS
+    lam, V = np.linalg.eig(Jh)
+    rate = np.abs(lam)
+    try:
+        cond = np.linalg.cond(V)
+        alpha = np.linalg.solve(V, w0.astype(complex)) if cond < 1e12 else None
+    except np.linalg.LinAlgError:
+        alpha = None
+    if alpha is None:  # defective beyond repair: follow every mode over the whole run
+        death = np.where(rate > 0, np.inf, 0.0)
+    else:
+        amp = np.abs(V) * np.abs(alpha)[None, :]  # (component, mode)
+        ratio = np.zeros(len(lam))
+        for p in range(3):  # positions, velocities, accelerations alike
+            ap = amp * rate[None, :] ** p
+            scale = ap.sum(axis=1, keepdims=True) + 1e-300
+            ratio = np.maximum(ratio, (ap / (TINY * scale)).max(axis=0))
+        decay = -lam.real
+        with np.errstate(divide="ignore"):
+            death = np.where(
+                ratio <= 1.0,
+                0.0,
+                np.where(
+                    decay > 0, np.log(np.maximum(ratio, 1.0)) / np.maximum(decay, 1e-300), np.inf
+                ),
+            )
+    cuts = np.unique(np.concatenate([[0.0], death[(death > 0) & (death < t_end)]]))
+    steps = np.array(
+        [min(base, KAPPA / max(rate[death > t].max(initial=0.0), 1e-300)) for t in cuts]
+    )
+    return cuts, steps
 
-    Returns ``(t, Y, dense)``: ``Y`` has a column per grid time in the layout of ``ode.y0``
-    (motion states, then the dissipated energy and the work of sources); ``dense(t)`` gives
-    the exact state at any ``t`` in [0, t_end] from the grid point below it.  One step's
-    propagator serves the whole grid, so a grid point costs two small matrix products.
+
+class ExactFlow:
+    """The exact flow of an LTI network on a grid through the requested output times.
+
+    ``t`` (grid, s), ``W`` (states ``w`` as columns), ``E`` (dissipated energy and work of
+    sources [J], rows) at every grid time; ``samples(C)`` the values of linear functionals at
+    the step ends and Gauss nodes of every step, for event location.
     """
-    n = ode.n_motion
-    J, b = state_space(ode)
-    Jh = np.zeros((n + 1, n + 1))
-    Jh[:n, :n] = J
-    Jh[:n, n] = b
-    Qd, Qs = _power_forms(ode, n)
-    size = n + 1
 
-    @functools.lru_cache(maxsize=64)
-    def step(h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        # Van Loan: expm([[-Jh^T, Q], [0, Jh]] h) = [[., F12], [0, F22]]; integral = F22^T F12
-        big = np.zeros((2 * size, 2 * size))
-        big[:size, :size] = -Jh.T
-        big[size:, size:] = Jh
-        big[:size, size:] = Qd
-        Ed = scipy.linalg.expm(big * h)
-        big[:size, size:] = Qs
-        Es = scipy.linalg.expm(big * h)
-        Phi = Ed[size:, size:]
-        return Phi, Phi.T @ Ed[:size, size:], Phi.T @ Es[:size, size:]
+    def __init__(self, ls: LinearSystem, w0: np.ndarray, t_end: float, outputs: np.ndarray):
+        self.ls = ls
+        cuts, steps = step_limits(ls.Jh, w0, t_end)
+        marks = np.unique(np.concatenate([outputs, cuts, [0.0, t_end]]))
+        gaps = np.diff(marks)
+        limit = steps[np.searchsorted(cuts, marks[:-1], side="right") - 1]
+        q = np.maximum(1, np.ceil(gaps / limit * (1 - 1e-12))).astype(np.int64)
+        total = int(q.sum()) + 1
+        if total > MAX_POINTS:
+            fast = np.abs(np.linalg.eigvals(ls.Jh)).max()
+            raise NetsimError(
+                f"the exact solution would need {total:,} steps (a mode of {fast:.3g} rad/s "
+                f"stays alive over {t_end:g} s); shorten t_end, or choose a time-stepping "
+                "method (--method LSODA)"
+            )
+        sub = np.repeat(gaps / q, q)  # every step's length
+        self.t = np.concatenate([[0.0], marks[0] + np.cumsum(sub)])
+        # put the marks (outputs) back bit for bit: cumulative sums drift by round-off
+        ends = np.cumsum(q)
+        self.t[ends] = marks[1:]
+        self.h, self.group = _group_steps(sub)
+        self._props = [self._propagators(h) for h in self.h]
+        self.W = self._propagate(w0)
+        self.E = self._energies()
 
-    grid = np.linspace(0.0, t_end, n_grid + 1)
-    Phi, Gd, Gs = step(float(grid[1] - grid[0]))
-    W = np.empty((size, len(grid)))
-    E = np.zeros((2, len(grid)))
-    W[:, 0] = np.concatenate([ode.y0[:n], [1.0]])
-    for k in range(1, len(grid)):
-        w = W[:, k - 1]
-        E[0, k] = E[0, k - 1] + w @ Gd @ w
-        E[1, k] = E[1, k - 1] + w @ Gs @ w
-        W[:, k] = Phi @ w
+    def _propagators(self, h: float) -> np.ndarray:
+        """expm(Jh h tau) at the sample points tau of NODES (8, n+1, n+1)."""
+        return np.stack([scipy.linalg.expm(self.ls.Jh * (h * tau)) for tau in NODES])
 
-    def to_y(w: np.ndarray, e: np.ndarray) -> np.ndarray:
-        y = np.zeros((len(ode.y0),) + w.shape[1:])
-        y[:n] = w[:n]
-        y[-2:] = e
-        return y
+    def _propagate(self, w0: np.ndarray) -> np.ndarray:
+        W = np.empty((len(w0), len(self.t)))
+        W[:, 0] = w0
+        # runs of equal steps: a block of B steps is one stacked product with Phi^1..Phi^B
+        change = np.flatnonzero(np.diff(self.group)) + 1
+        starts = np.concatenate([[0], change])
+        stops = np.concatenate([change, [len(self.group)]])
+        powers: dict[int, np.ndarray] = {}
+        for lo, hi in zip(starts, stops):
+            g = int(self.group[lo])
+            if g not in powers:
+                powers[g] = _powers(self._props[g][-1], 32)
+            P = powers[g]
+            k = lo
+            while k < hi:
+                m = min(len(P), hi - k)
+                W[:, k + 1 : k + 1 + m] = (P[:m] @ W[:, k]).T
+                k += m
+        return W
 
-    def dense(t: float) -> np.ndarray:
-        k = int(min(max(np.searchsorted(grid, t, side="right") - 1, 0), len(grid) - 2))
-        tau = float(t - grid[k])
-        if tau == 0.0:
-            return to_y(W[:, k], E[:, k])
-        P, D, S = step(tau)
-        w = W[:, k]
-        return to_y(P @ w, E[:, k] + np.array([w @ D @ w, w @ S @ w]))
+    def step_values(self, C: np.ndarray) -> np.ndarray:
+        """Functionals ``C w`` (rows of C) at the 8 sample points of every step: (r, steps, 8)."""
+        r = C.shape[0]
+        out = np.empty((r, len(self.group), len(NODES)))
+        for g, props in enumerate(self._props):
+            sel = np.flatnonzero(self.group == g)
+            CP = np.einsum("ri,jik->rjk", C, props).reshape(r * len(NODES), -1)
+            vals = (CP @ self.W[:, sel]).reshape(r, len(NODES), len(sel))
+            out[:, sel, :] = vals.transpose(0, 2, 1)
+        return out
 
-    return grid, to_y(W, E), dense
+    def _energies(self) -> np.ndarray:
+        inc = np.zeros((2, len(self.group)))
+        for g, props in enumerate(self._props):
+            sel = np.flatnonzero(self.group == g)
+            Ws = self.W[:, sel]
+            for j, wt in enumerate(GL_WEIGHTS):
+                Y = props[j + 1] @ Ws
+                for row, Q in enumerate((self.ls.Qd, self.ls.Qs)):
+                    if Q.any():
+                        inc[row, sel] += (wt * self.h[g]) * np.sum(Y * (Q @ Y), axis=0)
+        return np.hstack([np.zeros((2, 1)), np.cumsum(inc, axis=1)])
+
+    def at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(W, E) at arbitrary times in the run: exact, from the grid point at or below."""
+        times = np.asarray(times, dtype=float)
+        k = np.clip(np.searchsorted(self.t, times, side="right") - 1, 0, len(self.t) - 1)
+        W = self.W[:, k].copy()
+        E = self.E[:, k].copy()
+        for j in np.flatnonzero(times != self.t[k]):
+            tau = times[j] - self.t[k[j]]
+            w = self.W[:, k[j]]
+            W[:, j] = scipy.linalg.expm(self.ls.Jh * tau) @ w
+            E[:, j] += _energy_over(self.ls, w, tau)
+        return W, E
+
+
+def _energy_over(ls: LinearSystem, w: np.ndarray, tau: float) -> np.ndarray:
+    """Both energy quadratures over [0, tau] from state w (tau within one grid step)."""
+    out = np.zeros(2)
+    for c, wt in zip(GL_NODES, GL_WEIGHTS):
+        y = scipy.linalg.expm(ls.Jh * (c * tau)) @ w
+        out += wt * tau * np.array([y @ ls.Qd @ y, y @ ls.Qs @ y])
+    return out
+
+
+def _powers(P: np.ndarray, count: int) -> np.ndarray:
+    out = np.empty((count,) + P.shape)
+    out[0] = P
+    for j in range(1, count):
+        out[j] = P @ out[j - 1]
+    return out
+
+
+def _group_steps(sub: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distinct step lengths (equal to GAP_RTOL counts as equal) and each step's group."""
+    order = np.argsort(sub, kind="stable")
+    s = sub[order]
+    new = np.concatenate([[True], s[1:] > s[:-1] * (1 + GAP_RTOL)])
+    ids = np.cumsum(new) - 1
+    group = np.empty(len(sub), dtype=np.int64)
+    group[order] = ids
+    h = np.bincount(ids, weights=s) / np.bincount(ids) if len(s) else s
+    return h, group

@@ -61,8 +61,13 @@ def plot_columns(
     out: str | Path,
     title: str = "",
     source: str = "",
+    marks: dict[str, tuple[float, float]] | None = None,
 ) -> None:
-    """One panel per quantity kind (x, v, a, f, d), time in ms, max crush marked on ``.x``."""
+    """One panel per quantity kind (x, v, a, f, d), time in ms, maximum crush marked on ``.x``.
+
+    ``marks``: column -> (time [s], value) of the maximum crush, as the run located it; columns
+    without one are marked at their largest sample.
+    """
     missing = [c for c in columns if c not in data]
     if missing:
         raise NetsimError(
@@ -82,11 +87,15 @@ def plot_columns(
             y = data[col]
             (line,) = ax.plot(t_ms, y, label=col, lw=1.4)
             if kind == "x" and len(y) > 2:
-                k = int(np.argmax(y))
-                ax.plot(t_ms[k], y[k], "o", color=line.get_color(), ms=5)
+                if marks and col in marks:
+                    tm, ym = marks[col][0] * 1e3, marks[col][1]
+                else:
+                    k = int(np.argmax(y))
+                    tm, ym = t_ms[k], y[k]
+                ax.plot(tm, ym, "o", color=line.get_color(), ms=5)
                 ax.annotate(
-                    f"max {y[k]:.3f} m at {t_ms[k]:.1f} ms",
-                    (t_ms[k], y[k]),
+                    f"max {ym:.3f} m at {tm:.1f} ms",
+                    (tm, ym),
                     textcoords="offset points",
                     xytext=(6, -14),
                     fontsize=8,

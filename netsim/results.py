@@ -8,6 +8,7 @@ every element ``ELEMENT.f`` [N] (compression positive) and, for two-node element
 from __future__ import annotations
 
 import csv
+import difflib
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from netsim.errors import NetsimError
+from netsim.events import CrushHistory
 
 if TYPE_CHECKING:
     from netsim.reduce import ReducedODE
@@ -34,17 +36,18 @@ class Snapshot:
         self._index = None
 
     @staticmethod
-    def check_name(ode: ReducedODE, event: Any) -> None:
-        """Raise a NetsimError if a max-crush event names nothing in the network."""
-        target = event.name.split(":", 1)[1] if event.name.startswith("max_crush:") else None
-        if target is None or target in ode.dae.node_names:
+    def check_target(ode: ReducedODE, target: str) -> None:
+        """Raise a NetsimError unless ``target`` is a node or a two-node element (a crush)."""
+        if target in ode.dae.node_names:
             return
         idx = _element_index(ode)
         if target in idx and idx[target][0].nodes.shape[1] == 2:
             return
+        close = difflib.get_close_matches(target, [*ode.dae.node_names, *idx], n=1)
+        hint = f"did you mean '{close[0]}'? " if close else ""
         raise NetsimError(
-            f"max crush of '{target}': no such node or two-node element "
-            f"(nodes: {', '.join(ode.dae.node_names)})"
+            f"max crush of '{target}': no such node or two-node element ({hint}"
+            f"nodes: {', '.join(ode.dae.node_names)})"
         )
 
     def _motion(self):
@@ -111,8 +114,10 @@ class Results:
 
     ``t`` [s]; ``data``: name -> array (see the module docstring); ``energy``: ``kinetic``,
     ``stored``, ``dissipated``, ``source_work`` and ``balance`` (kinetic + stored + dissipated -
-    source_work, constant in exact arithmetic) [J]; ``events``: event name -> times [s];
-    ``masses``: names of the nodes that carry mass.
+    source_work, constant in exact arithmetic) [J]; ``events``: event name -> times [s]
+    (``crush_peak:TARGET``, ``rebound:NODE`` and the user's events); ``event_data``: for user
+    events, every free node's ``NODE.x`` and ``NODE.v`` at each; ``crush``: target ->
+    :class:`~netsim.events.CrushHistory`; ``masses``: names of the nodes that carry mass.
     """
 
     t: np.ndarray
@@ -122,21 +127,16 @@ class Results:
     event_data: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
     masses: list[str] = field(default_factory=list)
     info: dict[str, Any] = field(default_factory=dict)
+    crush: dict[str, CrushHistory] = field(default_factory=dict)
+    rebounds: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
 
     @classmethod
-    def from_solution(
-        cls,
-        ode: ReducedODE,
-        t: np.ndarray,
-        y: np.ndarray,
-        events: dict[str, tuple[np.ndarray, np.ndarray]],
-        **info: Any,
-    ) -> Results:
-        """Evaluate every output of ``ode`` at the solver's (t, y); ``events``: name ->
-        (times, states) as ``solve_ivp`` returns them."""
+    def from_run(cls, ode: ReducedODE, run: Any, masses: list[str], **info: Any) -> Results:
+        """Evaluate every output of ``ode`` at the run's output times.  ``run`` carries ``t``,
+        the states ``Y``, optionally their exact ``motion`` (x, v, a, z), and the events."""
         dae, r = ode.dae, ode.roles
         free = np.sort(np.concatenate([r.inertial, r.zero_mass])).astype(int)
-        t = np.asarray(t, dtype=float)
+        t, y = np.asarray(run.t, dtype=float), run.Y
         nt = len(t)
         data: dict[str, np.ndarray] = {}
         cols: dict[str, list[np.ndarray]] = {}
@@ -145,7 +145,10 @@ class Results:
         step = max(1, 2_000_000 // max(dae.n_nodes, 1))
         for lo in range(0, nt, step):
             sl = slice(lo, min(nt, lo + step))
-            x, v, a, z = ode.motion(t[sl], y[:, sl])
+            if run.motion is not None:
+                x, v, a, z = (m[:, sl] for m in run.motion)
+            else:
+                x, v, a, z = ode.motion(t[sl], y[:, sl])
             kin[sl] = dae.kinetic_energy(v)
             stored[sl] = dae.stored_energy(x, z)
             for q, arr in (("x", x), ("v", v), ("a", a)):
@@ -153,7 +156,10 @@ class Results:
             for g in dae.groups:
                 for q, vals in _group_outputs(ode, g, x, v, a, z, t[sl]).items():
                     cols.setdefault(f"{id(g)}.{q}", []).append(vals)
-        node_arrays = {q: np.hstack(cols[q]) for q in "xva"}
+        if nt:
+            node_arrays = {q: np.hstack(cols[q]) for q in "xva"}
+        else:
+            node_arrays = {q: np.zeros((len(free), 0)) for q in "xva"}
         for row, i in enumerate(free):
             for q in "xva":
                 data[f"{dae.node_names[i]}.{q}"] = node_arrays[q][row]
@@ -171,18 +177,32 @@ class Results:
             "source_work": work.copy(),
         }
         energy["balance"] = kin + stored + diss - work
-        masses = [dae.node_names[i] for i in r.inertial if dae.mass[i] > 0]
-        ev_t, ev_data = {}, {}
-        for name, (te, ye) in events.items():
+        ev_t: dict[str, np.ndarray] = {}
+        ev_data: dict[str, dict[str, np.ndarray]] = {}
+        for target, hist in run.crush.items():
+            ev_t[f"crush_peak:{target}"] = hist.peak_times
+        for node, (times, _) in run.rebounds.items():
+            ev_t[f"rebound:{node}"] = times
+        for name, (te, ye) in run.user.items():
             ev_t[name] = np.asarray(te, dtype=float)
-            ye = np.asarray(ye, dtype=float).reshape(len(ev_t[name]), len(ode.y0)).T
-            xe, ve = ode.motion(ev_t[name], ye)[:2]
+            ye = np.asarray(ye, dtype=float).reshape(len(ode.y0), -1)
+            xe, ve = ode.motion(ev_t[name], ye)[:2] if len(te) else (ye[:0], ye[:0])
             ev_data[name] = {
-                f"{dae.node_names[i]}.{q}": arr[i]
+                f"{dae.node_names[i]}.{q}": arr[i] if len(te) else np.zeros(0)
                 for i in free
                 for q, arr in (("x", xe), ("v", ve))
             }
-        return cls(np.asarray(t), data, energy, ev_t, ev_data, masses, dict(info))
+        return cls(
+            t,
+            data,
+            energy,
+            ev_t,
+            ev_data,
+            list(masses),
+            dict(info),
+            dict(run.crush),
+            dict(run.rebounds),
+        )
 
     # -- access ---------------------------------------------------------------------------------
     def __getitem__(self, key: str) -> np.ndarray:
@@ -201,6 +221,8 @@ class Results:
     def energy_balance_error(self) -> float:
         """max |balance(t) - balance(0)| over the largest energy present [-]."""
         b = self.energy["balance"]
+        if len(b) == 0:
+            return 0.0
         scale = max(
             np.max(np.abs(self.energy["kinetic"])),
             np.max(np.abs(self.energy["stored"])),
@@ -210,32 +232,76 @@ class Results:
         )
         return float(np.max(np.abs(b - b[0])) / scale)
 
-    def max_crush(self, node: str) -> tuple[float, float]:
-        """(maximum crush [m], its time [s]) of ``node``: the first maximum of its position.
+    def _history(self, target: str) -> CrushHistory:
+        if target not in self.crush:
+            known = ", ".join(self.crush) or "none"
+            raise NetsimError(
+                f"no crush located for '{target}' (located: {known}); "
+                f"pass max_crush_of=['{target}'] to simulate"
+            )
+        return self.crush[target]
 
-        Located exactly by the max-crush event when one was requested for ``node``, otherwise
-        taken from the output samples.
+    def max_crush(self, target: str) -> tuple[float, float]:
+        """(maximum crush [m], its time [s]) of ``target``: the LARGEST crush over the run.
+
+        The crush of a node is its position x, of a two-node element its deflection d.  Every
+        peak is located exactly (see :mod:`netsim.events`); the two ends of the run count too,
+        so a crush still rising at the end reports its value there (``max_crush_at_end``).
+        Peaks equal to 1e-9 (an undamped oscillation) count as one, the first.
         """
-        name = f"max_crush:{node}"
-        times = self.events.get(name)
-        if times is not None and len(times):
-            return float(self.event_data[name][f"{node}.x"][0]), float(times[0])
-        x = self[f"{node}.x"]
-        k = int(np.argmax(x))
-        return float(x[k]), float(self.t[k])
+        value, time, _ = self._history(target).largest()
+        return value, time
+
+    def max_crush_at_end(self, target: str) -> bool:
+        """True when the largest crush is the run's last instant (it was still rising)."""
+        return self._history(target).largest()[2]
+
+    def first_peak(self, target: str) -> tuple[float, float]:
+        """(crush [m], time [s]) of the first peak of ``target``'s crush (where its velocity or
+        deflection rate first falls through zero); (nan, nan) when it never peaks."""
+        return self._history(target).first_peak()
+
+    def crush_peaks(self, target: str) -> tuple[np.ndarray, np.ndarray]:
+        """(crush [m], times [s]) of every peak of ``target``'s crush."""
+        h = self._history(target)
+        return h.peak_values, h.peak_times
 
     def rebound(self, node: str) -> tuple[float, float]:
-        """(rebound velocity [m/s], its time [s]) of ``node``: its velocity when its
-        acceleration first returns to zero after the maximum crush (the separation point of the
-        paper's section 3: relative acceleration zero, separation velocity at its largest).
+        """(rebound velocity [m/s], its time [s]) of mass ``node``: its velocity when its
+        acceleration first rises through zero after the maximum crush (the separation point of
+        the paper's section 3: relative acceleration zero, separation velocity at its largest).
         (nan, nan) when the run has no such instant."""
-        times = self.events.get(f"rebound:{node}")
-        _, t_m = self.max_crush(node)
-        if times is not None:
-            for k, t in enumerate(times):
-                if t > t_m:
-                    return float(self.event_data[f"rebound:{node}"][f"{node}.v"][k]), float(t)
-        return float("nan"), float("nan")
+        _, t_m, at_end = self._history(node).largest()
+        times, velocities = self.rebounds.get(node, (np.zeros(0), np.zeros(0)))
+        later = np.flatnonzero(times > t_m)
+        if at_end or len(later) == 0:
+            return float("nan"), float("nan")
+        return float(velocities[later[0]]), float(times[later[0]])
+
+    def key_figures(self) -> dict[str, dict[str, float | None]]:
+        """Per located crush: ``max_crush``, ``t_max_crush``, ``max_crush_at_end``,
+        ``first_peak``, ``t_first_peak`` and, for masses, ``rebound_velocity`` and
+        ``t_rebound`` (SI; None where the run has no such instant)."""
+
+        def num(v: float) -> float | None:
+            return None if not np.isfinite(v) else float(v)
+
+        out: dict[str, dict[str, float | None]] = {}
+        for target in self.crush:
+            C, t_m = self.max_crush(target)
+            P, t_p = self.first_peak(target)
+            row: dict[str, Any] = {
+                "max_crush": num(C),
+                "t_max_crush": num(t_m),
+                "max_crush_at_end": self.max_crush_at_end(target),
+                "first_peak": num(P),
+                "t_first_peak": num(t_p),
+            }
+            if target in self.masses:
+                v_r, t_r = self.rebound(target)
+                row.update(rebound_velocity=num(v_r), t_rebound=num(t_r))
+            out[target] = row
+        return out
 
     def to_dataframe(self):
         """A pandas DataFrame with column ``t`` then every name (pandas must be installed)."""
@@ -256,8 +322,12 @@ class Results:
                 w.writerow([repr(float(v)) for v in row])
 
     def to_json(self, path: str | Path) -> None:
-        """Write ``{"t": [...], NAME: [...], "energy": {...}, "events": {...}}``."""
+        """Write ``{"t": [...], NAME: [...], "energy": {...}, "events": {...}, "summary":
+        {...}, "info": {...}}`` (``summary``: :meth:`key_figures`; ``info``: method, tolerances,
+        warnings)."""
         out = {"t": self.t.tolist(), **{k: v.tolist() for k, v in self.data.items()}}
         out["energy"] = {k: v.tolist() for k, v in self.energy.items()}
         out["events"] = {k: np.asarray(v).tolist() for k, v in self.events.items()}
+        out["summary"] = self.key_figures()
+        out["info"] = {k: v for k, v in self.info.items()}
         Path(path).write_text(json.dumps(out))

@@ -1,32 +1,37 @@
-"""Integration of a reduced network with ``scipy.integrate.solve_ivp``, and events.
+"""Integration of a reduced network, event location, and the checks a result must pass.
 
 Defaults (documented in the README): ``method="auto"``, ``rtol=1e-9``, ``atol=1e-12`` (on
 positions [m], velocities [m/s] and energies [J] alike).  ``auto`` picks
 
 * ``exact`` for a linear time-invariant network of up to ``AUTO_EXACT_LIMIT`` motion states
-  (every model of the paper): the matrix exponential of :mod:`netsim.linear`, exact to
-  round-off whatever the stiffness (a 1 g mass between 1e6 N/m springs costs it nothing, and
-  would cost a time-stepper tens of thousands of steps);
+  (every model of the paper): the exact flow of :mod:`netsim.linear`, exact to round-off
+  whatever the stiffness;
 * ``LSODA`` through ``solve_ivp`` for any other network of up to ``AUTO_DENSE_LIMIT`` states: it
   switches by itself between a non-stiff Adams method and a stiff BDF method (given the
   analytic Jacobian), so stiff nonlinear networks need no choice either;
 * ``BDF`` through ``solve_ivp`` with the analytic *sparse* Jacobian for larger networks
   (LSODA takes only dense Jacobians).
 
-Any ``solve_ivp`` method name (or OdeSolver subclass), or ``"exact"``, may be given instead.
+Any ``solve_ivp`` method name, or ``"exact"``, may be given instead.  Whatever the method, a
+result that is not finite, or whose energy balance error exceeds ``EXACT_ENERGY_TOL`` (exact)
+or ``STEPPER_ENERGY_FACTOR`` times ``rtol`` (time-steppers), is never returned as a success:
+``auto`` falls back to Radau at tight tolerances, and otherwise an :class:`AccuracyError` says
+what to try.  Numerical warnings of numpy and scipy are collected in ``Results.info["warnings"]``
+instead of reaching the terminal.
 """
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from netsim.assemble import assemble
-from netsim.errors import NetsimError, SolverError
-from netsim.events import locate
-from netsim.linear import is_lti, solve_exact
+from netsim.errors import AccuracyError, NetsimError, SolverError
+from netsim.events import CrushHistory, CrushPeak, Rebound, brackets, illinois, locate_user
+from netsim.linear import BARY, MIN_STEPS, NODES, ExactFlow, is_lti, linear_system
 from netsim.network import Network
 from netsim.reduce import ReducedODE, reduce
 from netsim.results import Results, Snapshot
@@ -35,9 +40,11 @@ DEFAULT_RTOL = 1e-9
 DEFAULT_ATOL = 1e-12
 AUTO_DENSE_LIMIT = 400
 AUTO_EXACT_LIMIT = 60
-EXACT_GRID = 2000
+EXACT_ENERGY_TOL = 1e-6
+STEPPER_ENERGY_FACTOR = 100.0
 DIVERGED = 1e30  # no lumped crash model moves 1e30 m: past this the run has blown up
 METHODS = ("auto", "exact", "LSODA", "BDF", "Radau", "RK45", "RK23", "DOP853")
+SUBSAMPLES = 4  # event samples per time step of a solve_ivp run
 
 
 @dataclass
@@ -56,18 +63,49 @@ class Event:
 
 
 def max_crush(target: str, name: str | None = None, terminal: bool = False) -> Event:
-    """Event at each maximum of a crush: where ``target``'s velocity falls through zero.
-
-    ``target`` is a node name (its velocity ``v`` [m/s]) or an element name (its deflection
-    rate ``v_from - v_to`` [m/s]).  The crush (position or deflection) peaks there.
-    """
-    return Event(name or f"max_crush:{target}", lambda t, s: s.rate(target), -1.0, terminal)
+    """A user event at each peak of a crush: where ``target``'s velocity (a node) or deflection
+    rate (a two-node element, ``v_from - v_to``) [m/s] falls through zero."""
+    return Event(name or f"peak:{target}", lambda t, s: s.rate(target), -1.0, terminal)
 
 
-def rebound(node: str) -> Event:
-    """Event where ``node``'s acceleration rises through zero: its velocity is at a minimum,
-    i.e. the rebound (separation) velocity when it follows a maximum crush."""
-    return Event(f"rebound:{node}", lambda t, s: s.accel(node), 1.0)
+@dataclass
+class _Run:
+    """What one integration path hands to :class:`Results`."""
+
+    t: np.ndarray  # output times [s]
+    Y: np.ndarray  # states at t (layout of ode.y0)
+    motion: tuple | None  # exact (x, v, a, z) at t, when the path knows them
+    crush: dict[str, CrushHistory] = field(default_factory=dict)
+    rebounds: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    user: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+
+
+def output_times(t_end: float, dt: float | None, t_eval: Sequence[float] | None):
+    """The requested output times: ``t_eval``, else a grid of step ``dt`` [s] from 0 that ends
+    exactly at ``t_end`` (its last step shorter when ``dt`` does not divide it), else None."""
+    if t_eval is not None:
+        te = np.asarray(t_eval, dtype=float).ravel()
+        if len(te) == 0 or not np.all(np.isfinite(te)):
+            raise NetsimError("t_eval must be a non-empty list of finite times in s")
+        if np.any(np.diff(te) <= 0):
+            raise NetsimError("t_eval must be strictly increasing")
+        if te[0] < 0 or te[-1] > t_end * (1 + 1e-12):
+            raise NetsimError(
+                f"t_eval must lie within [0, t_end = {t_end:g} s], got {te[0]:g} to {te[-1]:g} s"
+            )
+        return np.minimum(te, t_end)
+    if dt is None:
+        return None
+    if not (np.isfinite(dt) and dt > 0):
+        raise NetsimError(f"dt must be a positive time in s, got {dt}")
+    if dt > t_end:
+        raise NetsimError(f"dt = {dt:g} s exceeds t_end = {t_end:g} s: choose dt <= t_end")
+    n = int(np.floor(t_end / dt * (1 + 1e-12)))
+    t = np.arange(n + 1) * dt
+    if t_end - t[-1] > 1e-9 * dt:
+        t = np.append(t, t_end)
+    t[-1] = t_end
+    return t
 
 
 def simulate(
@@ -85,99 +123,218 @@ def simulate(
 ) -> Results:
     """Simulate a network from t = 0 to ``t_end`` [s] and return its :class:`Results`.
 
-    Output times: ``t_eval`` if given, else a uniform grid of step ``dt`` [s] if given, else
-    the solver's own steps.  ``events``: :class:`Event` objects; ``max_crush_of``: node or element
-    names whose maximum crush is located by an event (default: every mass); for masses the
-    rebound velocity is located too (``Results.rebound``).  ``progress`` is
-    called with the current time as the solver advances.
+    Output times: ``t_eval`` if given (within [0, t_end]), else a grid of step ``dt`` [s], else
+    the solver's own steps; the run always covers [0, t_end] (unless a terminal event stops it).
+    ``events``: :class:`Event` objects; ``max_crush_of``: node or two-node element names whose
+    crush peaks are located (default: every mass); for masses the rebound is located too.
+    ``progress`` is called with the current time as a time-stepper advances.
     """
-    if not np.isfinite(t_end) or t_end <= 0:
+    if not (isinstance(t_end, (int, float, np.floating)) and np.isfinite(t_end) and t_end > 0):
         raise NetsimError(f"t_end must be a positive time in s, got {t_end}")
+    t_end = float(t_end)
     ode = model if isinstance(model, ReducedODE) else reduce(assemble(model))
+    t_out = output_times(t_end, dt, t_eval)
     dae = ode.dae
-    if t_eval is None and dt is not None:
-        if not dt > 0:
-            raise NetsimError(f"dt must be > 0 s, got {dt}")
-        n = int(round(t_end / dt))
-        t_eval = np.minimum(np.linspace(0.0, n * dt, n + 1), t_end)
-        t_eval = np.unique(t_eval)
-    if max_crush_of is None:
-        max_crush_of = [dae.node_names[i] for i in ode.roles.inertial if dae.mass[i] > 0]
     masses = [dae.node_names[i] for i in ode.roles.inertial if dae.mass[i] > 0]
-    # Maximum crush and rebound are located after the run on the dense solution (see
-    # netsim.events); user events go to solve_ivp, which can stop the run at them.
-    found = [max_crush(n) for n in max_crush_of] + [rebound(n) for n in max_crush_of if n in masses]
-    for ev in [*found, *events]:
-        Snapshot.check_name(ode, ev)
+    targets = list(masses if max_crush_of is None else max_crush_of)
+    for target in targets:
+        Snapshot.check_target(ode, target)
+    builtin: list[CrushPeak | Rebound] = [CrushPeak(t) for t in targets]
+    builtin += [Rebound(n) for n in targets if n in masses]
     if isinstance(method, str) and method not in METHODS:
         raise NetsimError(f"unknown method '{method}' (choose from {', '.join(METHODS)})")
     for label, tol in (("rtol", rtol), ("atol", atol)):
-        if not (np.isfinite(tol) and tol > 0):
+        if isinstance(tol, bool) or not (np.isfinite(tol) and tol > 0):
             raise NetsimError(f"{label} must be a positive number, got {tol}")
-    if method == "auto":
-        method = _auto_method(ode, t_end)
-    if method == "exact":
-        t_grid, Y_grid, dense, ev = _run_exact(ode, t_end, events, t_eval)
-    else:
-        t_grid, Y_grid, dense, ev = _run_ivp(ode, t_end, method, rtol, atol, events, progress)
-    grid_values = _crush_and_rebound_on_grid(ode, max_crush_of, masses, t_grid, Y_grid)
-    for e in found:
-        times = locate(_bare(ode, e), e.direction, t_grid, Y_grid, dense, grid_values[e.name])
-        ev[e.name] = _at(dense, times, len(ode.y0))
-    if t_eval is None:
-        t_out, Y_out = t_grid, Y_grid
-    else:
-        t_out = np.asarray(t_eval, dtype=float)
-        t_out = t_out[t_out <= t_grid[-1]]
-        on_grid = np.searchsorted(t_grid, t_out)
-        on_grid = np.minimum(on_grid, len(t_grid) - 1)
-        if np.array_equal(t_grid[on_grid], t_out):  # outputs on the grid: no interpolation
-            Y_out = Y_grid[:, on_grid]
-        elif method == "exact":
-            Y_out = np.column_stack([dense(t) for t in t_out])
-        else:
-            Y_out = dense(t_out)  # OdeSolution takes arrays of times
-    info = {"method": str(method), "rtol": rtol, "atol": atol}
-    if method == "exact":
-        info.update(rtol=0.0, atol=0.0)
-    return Results.from_solution(ode, t_out, Y_out, ev, **info)
-
-
-def _run_exact(ode: ReducedODE, t_end: float, events: Sequence[Event], t_eval):
-    if not is_lti(ode):
+    chosen = _auto_method(ode) if method == "auto" else method
+    if chosen == "exact" and not is_lti(ode):
         raise NetsimError(
             "method 'exact' needs a linear, time-invariant network (no nonlinear elements, "
-            "internal states or time-varying sources); use a solve_ivp method"
+            "internal states or time-varying sources); use a solve_ivp method such as LSODA"
         )
-    # A uniform output grid from 0 becomes every q-th point of the propagation grid, so outputs
-    # cost no interpolation; events are searched on at least EXACT_GRID steps.
-    n_grid = EXACT_GRID
-    if t_eval is not None and len(t_eval) > 1:
-        te = np.asarray(t_eval, dtype=float)
-        steps = np.diff(te)
-        if te[0] == 0.0 and np.allclose(steps, steps[0], rtol=1e-9, atol=0):
-            m = len(steps)
-            n_grid = m * int(np.ceil(EXACT_GRID / m))
-            t_end = float(te[-1])
-    t_grid, Y_grid, dense = solve_exact(ode, t_end, n_grid)
-    if t_eval is not None and len(t_eval) > 1 and t_end == float(t_eval[-1]):
-        t_grid[:: n_grid // (len(t_eval) - 1)] = t_eval  # the same instants, bit for bit
-    ev = {}
-    stop = t_end
-    for e in events:
-        times = locate(_bare(ode, e), e.direction, t_grid, Y_grid, dense)
-        if e.terminal and times:
-            times = times[:1]
-            stop = min(stop, times[0])
-        ev[e.name] = _at(dense, times, len(ode.y0))
-    if stop < t_end:
-        keep = t_grid < stop
-        t_grid = np.append(t_grid[keep], stop)
-        Y_grid = np.column_stack([Y_grid[:, keep], dense(stop)])
-    return t_grid, Y_grid, dense, ev
+    unaccounted = sorted({g.type_name for g in dae.groups if not g.energy_accounted()})
+    attempts = [(chosen, rtol, atol)]
+    if method == "auto":
+        attempts.append(("Radau", min(rtol, 1e-10), min(atol, 1e-12)))
+    failure = ""
+    for m, rt, at in attempts:
+        caught: list[str] = []
+        with warnings.catch_warnings(record=True) as seen, np.errstate(all="ignore"):
+            warnings.simplefilter("always")
+            try:
+                if m == "exact":
+                    run = _run_exact(ode, t_end, t_out, builtin, events)
+                else:
+                    run = _run_ivp(ode, t_end, t_out, m, rt, at, builtin, events, progress)
+            except SolverError as exc:
+                failure = str(exc)
+                continue
+            caught = sorted({f"{w.category.__name__}: {w.message}" for w in seen})
+        info = {
+            "method": str(m),
+            "rtol": 0.0 if m == "exact" else rt,
+            "atol": 0.0 if m == "exact" else at,
+            "warnings": caught,
+            "energy_checked": not unaccounted,
+        }
+        if m != chosen:
+            info["fallback"] = f"{chosen} failed its checks ({failure}); solved with {m}"
+        if unaccounted:
+            caught.append(
+                f"energy balance not checked: element type(s) {', '.join(unaccounted)} do not "
+                "report their stored and dissipated energy"
+            )
+        res = Results.from_run(ode, run, masses, **info)
+        failure = _fails(res, m, rt)
+        if not failure:
+            return res
+    hint = (
+        "try --method Radau with a tighter --rtol, or check the model's parameters"
+        if method != "auto"
+        else "check the model's parameters (a time constant far beyond the run's scale?)"
+    )
+    raise AccuracyError(f"the result failed its checks: {failure}; {hint}")
 
 
-def _run_ivp(ode, t_end, method, rtol, atol, events, progress):
+def _fails(res: Results, method: str, rtol: float) -> str:
+    """Why a result is not acceptable ('' when it is)."""
+    arrays = [res.t, *res.data.values(), *res.energy.values()]
+    if not all(np.all(np.isfinite(a)) for a in arrays):
+        return "it is not finite"
+    if not res.info["energy_checked"]:
+        return ""
+    bound = EXACT_ENERGY_TOL if method == "exact" else STEPPER_ENERGY_FACTOR * rtol
+    err = res.energy_balance_error
+    if err > bound:
+        return f"energy balance error {err:.2e} exceeds {bound:.0e}"
+    return ""
+
+
+# -- the exact path ---------------------------------------------------------------------------
+def _run_exact(ode, t_end, t_out, builtin, events) -> _Run:
+    ls = linear_system(ode)
+    n = ode.n_motion
+    w0 = np.concatenate([ode.y0[:n], [1.0]])
+    outputs = np.linspace(0.0, t_end, MIN_STEPS + 1) if t_out is None else t_out
+    flow = ExactFlow(ls, w0, t_end, outputs)
+    run_end = t_end
+    user = {}
+    if events:
+
+        def dense(ts):
+            return _y_of(ode, *flow.at(ts))
+
+        Yg = _y_of(ode, flow.W, flow.E)
+        for ev in events:
+            times = locate_user(_bare(ode, ev), ev.direction, flow.t, Yg, dense)
+            if ev.terminal and len(times):
+                times = times[:1]
+                run_end = min(run_end, float(times[0]))
+            user[ev.name] = (times, dense(times))
+    run = _Run(*_exact_outputs(ode, ls, flow, outputs, run_end), user=user)
+    rows = _functionals(ode, ls, builtin)  # (event function rows, value rows)
+    if builtin:
+        C = np.vstack([np.vstack([g, g @ ls.Jh, val]) for g, val in rows])
+        samples = flow.step_values(C)
+        for k, ev in enumerate(builtin):
+            g, dg, val = samples[3 * k : 3 * k + 3]
+            times, values = _roots_in_steps(flow, g, dg, val, ev.direction)
+            keep = times <= run_end
+            _store(run, ev, times[keep], values[keep], flow, rows[k][1], run_end)
+    return run
+
+
+def _exact_outputs(ode, ls, flow: ExactFlow, outputs, run_end):
+    t = outputs[outputs <= run_end]
+    if run_end < outputs[-1] and (len(t) == 0 or t[-1] < run_end):
+        t = np.append(t, run_end)
+    W, E = flow.at(t)
+    x, v, a = ls.Cx @ W, ls.Cv @ W, ls.Ca @ W
+    return t, _y_of(ode, W, E), (x, v, a, np.zeros((0, len(t))))
+
+
+def _y_of(ode: ReducedODE, W: np.ndarray, E: np.ndarray) -> np.ndarray:
+    n = ode.n_motion
+    y = np.zeros((len(ode.y0), W.shape[1]))
+    y[:n] = W[:n]
+    y[-2:] = E
+    return y
+
+
+def _functionals(ode, ls, builtin):
+    """For each built-in event: (row of its function, row of the value it reports) on w."""
+    nodes = ode.dae.node_names
+    pairs = _element_nodes(ode)
+    out = []
+    for ev in builtin:
+        if isinstance(ev, Rebound):
+            i = nodes.index(ev.node)
+            out.append((ls.Ca[i], ls.Cv[i]))
+        elif ev.target in nodes:
+            i = nodes.index(ev.target)
+            out.append((ls.Cv[i], ls.Cx[i]))
+        else:
+            f, t = pairs[ev.target]
+            out.append((ls.Cv[f] - ls.Cv[t], ls.Cx[f] - ls.Cx[t]))
+    return out
+
+
+def _roots_in_steps(flow: ExactFlow, g, dg, val, direction: float):
+    """Crossings of a functional sampled at the 8 points of every step (g, its derivative dg,
+    the reported value val: each (steps, 8)), refined on each step's interpolating polynomial
+    (exact to round-off on the exact flow).  The extrema of g (crossings of dg) join the
+    samples, so that a grazing pair of crossings closer than the samples is found too."""
+    S = g.shape[0]
+    u = (np.arange(S)[:, None] + NODES[None, :7]).ravel()  # step index + fraction
+    u = np.append(u, S)
+    seq_dg = np.concatenate([dg[:, :7].ravel(), dg[-1:, 7]])
+    seq_g = np.concatenate([g[:, :7].ravel(), g[-1:, 7]])
+    ue, _ = _refine_on_steps(u, seq_dg, dg, 0.0)
+    if len(ue):
+        se = np.minimum(np.floor(ue).astype(np.int64), S - 1)
+        ge = _interp(g[se], ue - se)
+        order = np.argsort(np.concatenate([u, ue]), kind="stable")
+        u, seq_g = np.concatenate([u, ue])[order], np.concatenate([seq_g, ge])[order]
+    ur, s = _refine_on_steps(u, seq_g, g, direction)
+    tau = ur - s
+    t = flow.t[s] + tau * (flow.t[s + 1] - flow.t[s])
+    return t, _interp(val[s], tau)
+
+
+def _refine_on_steps(u, seq, F, direction):
+    """Roots (as step index + fraction) of the functional whose samples at positions u are
+    seq, between adjacent samples of a sign change, on the steps' interpolants F (steps, 8)."""
+    S = F.shape[0]
+    i, j = brackets(seq, direction)
+    if len(i) == 0:
+        return np.zeros(0), np.zeros(0, dtype=np.int64)
+    # a bracket across samples hidden in the noise floor: take its last raw sign change
+    for k in np.flatnonzero(j - i > 1):
+        seg = seq[i[k] : j[k] + 1]
+        opposite = np.flatnonzero(np.sign(seg[:-1]) != np.sign(seg[-1]))
+        i[k] = i[k] + int(opposite[-1])
+        j[k] = i[k] + 1
+    s = np.minimum(np.floor(u[i]).astype(np.int64), S - 1)
+    lo, hi = u[i] - s, u[j] - s
+    G = F[s]
+    tau = illinois(lambda tt: _interp(G, tt), lo, hi, seq[i], seq[j])
+    return s + tau, s
+
+
+def _interp(F: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """Barycentric interpolation of rows F (K, 8) on NODES at tau (K,)."""
+    d = tau[:, None] - NODES[None, :]
+    hit = d == 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w = BARY[None, :] / d
+        p = np.sum(w * F, axis=1) / np.sum(w, axis=1)
+    rows = np.flatnonzero(hit.any(axis=1))
+    p[rows] = F[rows, np.argmax(hit[rows], axis=1)]
+    return p
+
+
+# -- the time-stepping path -------------------------------------------------------------------
+def _run_ivp(ode, t_end, t_out, method, rtol, atol, builtin, events, progress) -> _Run:
     from scipy.integrate import solve_ivp  # here: the exact path never pays for its import
 
     options: dict = {}
@@ -224,46 +381,100 @@ def _run_ivp(ode, t_end, method, rtol, atol, events, progress):
             f"the solver ({method}) failed at t = {sol.t[-1]:.6g} s: {sol.message}; try "
             "--method Radau, looser --rtol/--atol, or check the model's parameters"
         )
-    if not np.all(np.isfinite(sol.y)):
-        raise SolverError(
-            f"the solution became non-finite ({method}); check for zero or negative parameters, "
-            "or try --method Radau"
-        )
-    ev = {e.name: (te, ye) for e, te, ye in zip(events, sol.t_events or [], sol.y_events or [])}
-    return sol.t, sol.y, sol.sol, ev
-
-
-def _crush_and_rebound_on_grid(ode, targets, masses, t_grid, Y_grid) -> dict[str, np.ndarray]:
-    """The built-in events' functions on the whole grid, by blocks of instants (vectorised)."""
-    names = ode.dae.node_names
-    index = {n: (g, k) for g in ode.dae.groups for k, n in enumerate(g.names)}
-    out: dict[str, list[np.ndarray]] = {}
-    step = max(1, 2_000_000 // max(ode.dae.n_nodes, 1))
-    for lo in range(0, len(t_grid), step):
-        sl = slice(lo, lo + step)
-        _, v, a, _ = ode.motion(t_grid[sl], Y_grid[:, sl])
-        for target in targets:
-            if target in names:
-                rate = v[names.index(target)]
+    run_end = float(sol.t[-1])
+    dense = sol.sol
+    if t_out is None:
+        t, Y = sol.t, sol.y
+    else:
+        t = t_out[t_out <= run_end]
+        if run_end < t_out[-1] and (len(t) == 0 or t[-1] < run_end):
+            t = np.append(t, run_end)
+        Y = dense(t) if len(t) else np.zeros((len(ode.y0), 0))
+    user = {e.name: (te, ye) for e, te, ye in zip(events, sol.t_events or [], sol.y_events or [])}
+    run = _Run(t, Y, None, user=user)
+    if builtin and len(sol.t) > 1:
+        # samples: the solver's steps and SUBSAMPLES - 1 points inside each
+        frac = np.arange(SUBSAMPLES) / SUBSAMPLES
+        ts = (sol.t[:-1, None] + frac[None, :] * np.diff(sol.t)[:, None]).ravel()
+        ts = np.append(ts, sol.t[-1])
+        Ys = dense(ts)
+        Ys[:, ::SUBSAMPLES] = sol.y
+        G = _builtin_values(ode, builtin, ts, Ys)
+        for k, ev in enumerate(builtin):
+            i, j = brackets(G[k, 0], ev.direction)
+            if len(i):
+                roots = illinois(
+                    lambda tt, k=k: _builtin_values(ode, [builtin[k]], tt, dense(tt))[0, 0],
+                    ts[i],
+                    ts[j],
+                    G[k, 0, i],
+                    G[k, 0, j],
+                )
+                values = _builtin_values(ode, [builtin[k]], roots, dense(roots))[0, 1]
             else:
-                g, k = index[target]
-                rate = v[g.nodes[k, 0]] - v[g.nodes[k, 1]]
-            out.setdefault(f"max_crush:{target}", []).append(rate)
-            if target in masses:
-                out.setdefault(f"rebound:{target}", []).append(a[names.index(target)])
-    return {k: np.concatenate(v) for k, v in out.items()}
+                roots = values = np.zeros(0)
+            y_end = sol.y[:, -1:]
+            end_value = _builtin_values(ode, [ev], np.array([run_end]), y_end)[0, 1, 0]
+            _store_ivp(run, ev, roots, values, ts[0], G[k, 1, 0], run_end, end_value)
+    return run
 
 
-def _at(dense, times: list[float], n: int) -> tuple[np.ndarray, np.ndarray]:
-    """(times, states as rows), the layout of solve_ivp's t_events / y_events."""
-    return np.asarray(times, dtype=float), np.array([dense(t) for t in times]).reshape(-1, n)
+def _builtin_values(ode, builtin, t, Y) -> np.ndarray:
+    """(events, 2, k): each built-in event's function and reported value at states Y."""
+    nodes = ode.dae.node_names
+    pairs = _element_nodes(ode)
+    out = np.empty((len(builtin), 2, Y.shape[1]))
+    step = max(1, 2_000_000 // max(ode.dae.n_nodes, 1))  # columns a block: bounds memory
+    for lo in range(0, Y.shape[1], step):
+        sl = slice(lo, lo + step)
+        x, v, a, _ = ode.motion(np.asarray(t)[sl], Y[:, sl])
+        for k, ev in enumerate(builtin):
+            if isinstance(ev, Rebound):
+                i = nodes.index(ev.node)
+                out[k, 0, sl], out[k, 1, sl] = a[i], v[i]
+            elif ev.target in nodes:
+                i = nodes.index(ev.target)
+                out[k, 0, sl], out[k, 1, sl] = v[i], x[i]
+            else:
+                f, to = pairs[ev.target]
+                out[k, 0, sl], out[k, 1, sl] = v[f] - v[to], x[f] - x[to]
+    return out
+
+
+def _element_nodes(ode: ReducedODE) -> dict[str, tuple[int, int]]:
+    return {
+        name: (int(g.nodes[k, 0]), int(g.nodes[k, 1]))
+        for g in ode.dae.groups
+        if g.nodes.shape[1] == 2
+        for k, name in enumerate(g.names)
+    }
+
+
+def _store(run: _Run, ev, times, values, flow: ExactFlow, value_row, run_end) -> None:
+    if isinstance(ev, Rebound):
+        run.rebounds[ev.node] = (times, values)
+        return
+    W, _ = flow.at(np.array([0.0, run_end]))
+    ends = value_row @ W
+    run.crush[ev.target] = CrushHistory(
+        ev.target, times, values, (0.0, float(ends[0])), (run_end, float(ends[1]))
+    )
+
+
+def _store_ivp(run: _Run, ev, times, values, t0, v0, run_end, v_end) -> None:
+    if isinstance(ev, Rebound):
+        run.rebounds[ev.node] = (times, values)
+    else:
+        run.crush[ev.target] = CrushHistory(
+            ev.target, times, values, (float(t0), float(v0)), (run_end, float(v_end))
+        )
 
 
 def _bare(ode: ReducedODE, ev: Event) -> Callable[[float, np.ndarray], float]:
     return lambda t, y: ev.function(t, Snapshot(ode, t, y))
 
 
-def _auto_method(ode: ReducedODE, t_end: float) -> str:
+def _auto_method(ode: ReducedODE) -> str:
     if is_lti(ode) and ode.n_motion <= AUTO_EXACT_LIMIT:
         return "exact"
     if len(ode.y0) > AUTO_DENSE_LIMIT:

@@ -59,7 +59,11 @@ def test_energy_balance_catches_a_wrong_law():
         .add("c", LeakyDamper, "car", "j", c=2e4)
         .spring("k", "j", "pole", 5e5)
     )
-    assert netsim.simulate(net, 0.3).energy_balance_error > 1e-2
+    # the exact path and its Radau fallback both see the 10 % leak, so no result is returned
+    with pytest.raises(netsim.AccuracyError, match="energy balance error 1.0"):
+        netsim.simulate(net, 0.3)
+    with pytest.raises(netsim.AccuracyError, match="try --method Radau"):
+        netsim.simulate(net, 0.3, method="LSODA")
 
 
 def state_space(masses, links, v0):

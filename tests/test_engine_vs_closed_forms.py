@@ -77,7 +77,7 @@ def test_maxwell(label, k, c, m, v, method):
         assert C_sim == pytest.approx(C, rel=TOL)
         assert t_sim == pytest.approx(t_m, rel=1e-5)
     else:
-        assert res.events["max_crush:car"].size == 0  # it never rebounds
+        assert res.events["crush_peak:car"].size == 0  # it never rebounds
         assert res["car.x"][-1] == pytest.approx(cf.maxwell_final_crush(v, m, c), rel=0.02)
 
 

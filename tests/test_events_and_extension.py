@@ -31,7 +31,7 @@ def test_max_crush_of_an_element(method):
     res = netsim.simulate(
         maxwell(k, c, M, V), 0.3, dt=2e-5, max_crush_of=["car", "k"], method=method
     )
-    t_spring = res.events["max_crush:k"][0]
+    t_spring = res.events["crush_peak:k"][0]
     k_max = int(np.argmax(res["k.d"]))
     assert t_spring == pytest.approx(res.t[k_max], abs=4e-5)
     # the spring force peaks when the car's deceleration does (zero-mass joint: equal forces)

@@ -61,7 +61,7 @@ def test_maxwell_transition_damping_section71():
     res = netsim.simulate(maxwell(k, c_star, M, 9.86), 0.6, dt=1e-3)
     exact = cf.maxwell_response(res.t, k, c_star, M, 9.86).x
     assert abs(res["car.x"] - exact).max() < 1e-6 * 0.52
-    assert res.events["max_crush:car"].size == 0  # no rebound at c = c*
+    assert res.events["crush_peak:car"].size == 0  # no rebound at c = c*
     # "approximately t_m = 0.2 s": by 0.2 s the crush is within 0.3 % of its asymptote
     x_02 = float(cf.maxwell_response(0.2, k, c_star, M, 9.86).x)
     assert x_02 / cf.maxwell_final_crush(9.86, M, c_star) == pytest.approx(0.9974, abs=1e-4)

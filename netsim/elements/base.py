@@ -78,6 +78,8 @@ class Parameter:
 
 
 DENSE_LIMIT = 64
+_g8 = np.polynomial.legendre.leggauss(8)
+_GAUSS8 = ((_g8[0] + 1) / 2, _g8[1] / 2)  # nodes and weights on [0, 1]
 
 
 def small_dense(mat) -> np.ndarray | sp.csr_matrix:
@@ -171,6 +173,10 @@ class Element:
         """This type's contribution to the mass matrix [kg], (n_nodes, n_nodes); None: none."""
         return None
 
+    def energy_accounted(self) -> bool:
+        """Whether ``stored_energy``, ``dissipated_power`` and ``source_power`` cover the law."""
+        return True
+
 
 class TwoNodeElement(Element):
     """An element between nodes ``from`` and ``to`` with a law ``f = law(d, rate, z, t)``.
@@ -229,6 +235,46 @@ class TwoNodeElement(Element):
     ) -> dict[str, Any]:
         d = self.A @ x
         return {"f": self.law(d, self.A @ v, z, t), "d": d}
+
+    # A law that depends on the deflection only stores energy, one that depends on the rate
+    # only dissipates it: the defaults below cover both, so a new spring or damper type needs
+    # no energy code.  A law of both, or with internal states, must write its own.
+    def _pure(self, kind: str) -> bool:
+        if self.n_states:
+            return False
+        if kind == "spring":
+            return self.deflection_dependent and not self.rate_dependent
+        return self.rate_dependent and not self.deflection_dependent
+
+    def stored_energy(self, x: np.ndarray, z: np.ndarray) -> np.ndarray | float:
+        """Integral of the law over the deflection from 0 [J] (Gauss-Legendre, 8 points: exact
+        for polynomial laws up to degree 15), for laws of the deflection only."""
+        if not self._pure("spring"):
+            return 0.0
+        d = self.A @ x
+        total = np.zeros(d.shape[-1])
+        for node, weight in zip(*_GAUSS8):
+            total += weight * np.sum(self.law(node * d, 0.0 * d, z, None) * d, axis=0)
+        return total
+
+    def dissipated_power(self, x, v, z, t) -> np.ndarray | float:
+        """``f * rate`` [W] for laws of the rate only."""
+        if not self._pure("damper"):
+            return 0.0
+        rate = self.A @ v
+        return np.sum(self.law(self.A @ x, rate, z, t) * rate, axis=0)
+
+    def energy_accounted(self) -> bool:
+        """Whether the energy methods cover this type's law; where they do not, the energy
+        balance of a run is reported but not enforced."""
+        cls = type(self)
+        own = (
+            cls.stored_energy is not TwoNodeElement.stored_energy
+            or cls.dissipated_power is not TwoNodeElement.dissipated_power
+        )
+        return own or self._pure("spring") or self._pure("damper") or not (
+            self.deflection_dependent or self.rate_dependent
+        )
 
 
 # ---------------------------------------------------------------------------------------------
