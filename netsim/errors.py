@@ -25,11 +25,12 @@ class ReductionError(NetsimError):
 
 
 class SolverError(NetsimError):
-    """The integration failed or produced non-finite values."""
+    """The integration failed or produced non-finite values (the CLI exits with status 1: the
+    command was right, the run failed)."""
+
+    exit_status = 1
 
 
 class AccuracyError(SolverError):
     """A finished run failed its checks (not finite, or its energy balance does not close):
     not the user's input, but not a result either.  The CLI exits with status 1."""
-
-    exit_status = 1

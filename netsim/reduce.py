@@ -129,6 +129,10 @@ def check_structure(dae: DAE, roles: Roles) -> None:
         )
 
 
+class _Singular(Exception):
+    """A factorisation met a (numerically) singular matrix."""
+
+
 class DenseLU:
     """LU factors of a small dense matrix with the ``solve`` method of SuperLU."""
 
@@ -162,7 +166,8 @@ class ReducedODE:
         M_II = dae.M[r.inertial][:, r.inertial].tocsc()
         off_diag = (M_II - sp.diags(M_II.diagonal())).count_nonzero()
         self._m_diag = M_II.diagonal() if off_diag == 0 else None
-        self._M_lu = None if off_diag == 0 else spla.splu(M_II)
+        self._M_lu = None if off_diag == 0 else _factor_mass(dae, r.inertial, M_II)
+        self._alg_power = _check_algebraic_attachments(dae, r)
         # Selection matrices from y (motion part) and u to full node vectors.
         iy = np.arange(self.n_motion)
         self._Px = sp.csr_matrix(
@@ -186,6 +191,7 @@ class ReducedODE:
             (np.ones(self.n1), (r.first_order, np.arange(self.n1))), shape=(n, nu)
         )
         self._u_lu = None
+        self._u_lu_regular = None
         self._u_zero = np.zeros((nu, 1))
         self._Fu = None  # dF/du (all nodes), constant for linear networks
         self._jac_const = None
@@ -229,11 +235,31 @@ class ReducedODE:
         Fu = sp.hstack([jv[:, r.first_order], jx[:, r.algebraic]]).tocsr()
         return Fu, jx, jv
 
-    def _factor_u(self, x, v, z, t):
-        """LU of dF_Z/du at one instant; a singular one is a ReductionError naming nodes."""
+    def _factor_u(self, x, v, z, t, newton: bool = False):
+        """LU of dF_Z/du at one instant; a singular one is a ReductionError naming nodes.
+
+        ``newton``: the factor serves a Newton step of a nonlinear network during the run, where
+        a singular Jacobian is a property of the iterate (yielding elements have no stiffness),
+        not of the network: the last regular factor serves instead (a chord step).
+        """
         Fu, _, _ = self._u_jacobian(x, v, z, t)
         Ju = Fu[self._Z]
         scale = max(1.0, float(abs(Ju).max()))
+        try:
+            lu = self._lu(Ju, scale)
+            self._u_lu_regular = lu
+        except _Singular:
+            if not (newton and self._u_lu_regular is not None):
+                dense = Ju if isinstance(Ju, np.ndarray) else Ju.toarray()
+                self._raise_singular(dense if dense.shape[0] <= 2000 else None)
+            return self._u_lu_regular
+        if self.linear:
+            self._u_lu, self._Fu = lu, small_dense(Fu)
+        self._u_scale = scale  # size of the balances' terms per unit of u
+        return lu
+
+    @staticmethod
+    def _lu(Ju, scale: float):
         if isinstance(Ju, np.ndarray):
             lu = DenseLU(Ju)
             diag = np.abs(np.diag(lu.lu))
@@ -245,11 +271,7 @@ class ReducedODE:
             except RuntimeError:
                 diag = np.zeros(1)
         if not (np.all(np.isfinite(diag)) and diag.min() > 1e-12 * scale):
-            dense = Ju if isinstance(Ju, np.ndarray) else Ju.toarray()
-            self._raise_singular(dense if dense.shape[0] <= 2000 else None)
-        if self.linear:
-            self._u_lu, self._Fu = lu, small_dense(Fu)
-        self._u_scale = float(abs(Ju).max())  # size of the balances' terms per unit of u
+            raise _Singular
         return lu
 
     def _raise_singular(self, dense):
@@ -281,15 +303,23 @@ class ReducedODE:
         for j in range(x.shape[1]):  # Newton, one instant at a time
             xj, vj, zj, tj = x[:, j : j + 1], v[:, j : j + 1], z[:, j : j + 1], t[j : j + 1]
             g = self.dae.forces(xj, vj, zj, tj)[Z]
-            for _ in range(30):
-                lu = self._factor_u(xj, vj, zj, tj)
+            for _ in range(60):
+                lu = self._factor_u(xj, vj, zj, tj, newton=True)
                 # round-off of the balances: their terms are about |dF/du| |u| in size
                 tol = 1e-11 * self._u_scale * max(1.0, float(np.max(np.abs(u[:, j]))))
                 if np.max(np.abs(g)) <= tol:
                     break
-                u[:, j : j + 1] -= lu.solve(g)
-                self._set_u(xj, vj, u[:, j : j + 1])
-                g = self.dae.forces(xj, vj, zj, tj)[Z]
+                step = lu.solve(g)
+                norm = np.max(np.abs(g))
+                for _ in range(20):  # backtrack: a kinked law can make a full step overshoot
+                    trial = u[:, j : j + 1] - step
+                    self._set_u(xj, vj, trial)
+                    g_new = self.dae.forces(xj, vj, zj, tj)[Z]
+                    if np.max(np.abs(g_new)) <= norm:  # flat (yielding) stretches: move on
+                        break
+                    step = step / 2
+                u[:, j : j + 1] = trial
+                g = g_new
                 if np.max(np.abs(g)) <= tol:
                     break
             else:
@@ -346,6 +376,20 @@ class ReducedODE:
         x, v, z, F = self.complete(t, Y)
         r = self.roles
         diss, src = self.dae.powers(x, v, z, t)
+        if self._alg_power:
+            # a source on an algebraic node works at that node's velocity, which complete()
+            # does not give: the derivative of its position along the motion (which does not
+            # depend on it), by a central difference
+            dY = self._motion_rates(t, Y, x, v, z, F, diss, src)
+            h = 1e-6
+            xp = self.complete(t + h, Y + h * dY)[0]
+            xm = self.complete(t - h, Y - h * dY)[0]
+            v[r.algebraic] = (xp[r.algebraic] - xm[r.algebraic]) / (2 * h)
+            diss, src = self.dae.powers(x, v, z, t)
+        return self._motion_rates(t, Y, x, v, z, F, diss, src)
+
+    def _motion_rates(self, t, Y, x, v, z, F, diss, src) -> np.ndarray:
+        r = self.roles
         return np.vstack(
             [
                 v[r.inertial],
@@ -432,6 +476,46 @@ class ReducedODE:
             xm = self.complete(t - h, Y - h * f)[0]
             v[alg] = (xp[alg] - xm[alg]) / (2 * h)
         return v
+
+
+def _factor_mass(dae: DAE, inertial: np.ndarray, M_II: sp.csc_matrix):
+    """LU of the inertial nodes' mass matrix; singular when an inerter joins nodes without
+    mass of their own (their common motion has no inertia): refused, naming them."""
+    try:
+        return spla.splu(M_II)
+    except RuntimeError:
+        no_mass = [dae.node_names[i] for i in inertial if dae.mass[i] <= 0]
+        raise ReductionError(
+            f"node(s) {_fmt(no_mass)} have inertia only through an inerter, which resists "
+            "their relative motion but not their common one, so the mass matrix is singular: "
+            "give one of them a mass",
+            no_mass,
+        ) from None
+
+
+def _check_algebraic_attachments(dae: DAE, roles: Roles) -> bool:
+    """Refuse internal-state elements on algebraic nodes (their rates need the node's velocity,
+    which the reduction eliminates); say whether a source works on one (see derivatives)."""
+    from netsim.elements.base import Element
+
+    algebraic = np.zeros(dae.n_nodes, dtype=bool)
+    algebraic[roles.algebraic] = True
+    power = False
+    for g in dae.groups:
+        touch = algebraic[g.nodes].any(axis=1)
+        if not touch.any():
+            continue
+        if g.n_states:
+            k = int(np.flatnonzero(touch)[0])
+            nodes = [dae.node_names[i] for i in g.nodes[k] if algebraic[i]]
+            raise ReductionError(
+                f"element '{g.names[k]}' ({g.type_name}) has internal states and joins "
+                f"zero-mass node(s) {_fmt(nodes)} that only springs hold, whose velocity the "
+                "reduction eliminates: give the node a small mass, or a damper",
+                nodes,
+            )
+        power = power or type(g).source_power is not Element.source_power
+    return power
 
 
 def reduce(dae: DAE) -> ReducedODE:

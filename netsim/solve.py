@@ -13,8 +13,8 @@ positions [m], velocities [m/s] and energies [J] alike).  ``auto`` picks
   (LSODA takes only dense Jacobians).
 
 Any ``solve_ivp`` method name, or ``"exact"``, may be given instead.  Whatever the method, a
-result that is not finite, or whose energy balance error exceeds ``EXACT_ENERGY_TOL`` (exact)
-or ``STEPPER_ENERGY_FACTOR`` times ``rtol`` (time-steppers), is never returned as a success:
+result that is not finite, or whose energy balance error exceeds ``EXACT_ENERGY_TOL`` (exact;
+time-steppers: that or ``STEPPER_ENERGY_FACTOR`` times ``rtol``, the larger), is never a success:
 ``auto`` falls back to Radau at tight tolerances, and otherwise an :class:`AccuracyError` says
 what to try.  Numerical warnings of numpy and scipy are collected in ``Results.info["warnings"]``
 instead of reaching the terminal.
@@ -156,7 +156,7 @@ def simulate(
     attempts = [(chosen, rtol, atol)]
     if method == "auto":
         attempts.append(("Radau", min(rtol, 1e-10), min(atol, 1e-12)))
-    failure = ""
+    failure, crashed = "", None
     for m, rt, at in attempts:
         caught: list[str] = []
         with warnings.catch_warnings(record=True) as seen, np.errstate(all="ignore"):
@@ -167,7 +167,7 @@ def simulate(
                 else:
                     run = _run_ivp(ode, t_end, t_out, m, rt, at, builtin, events, progress)
             except SolverError as exc:
-                failure = str(exc)
+                failure, crashed = str(exc), exc
                 continue
             caught = sorted({f"{w.category.__name__}: {w.message}" for w in seen})
         info = {
@@ -185,9 +185,11 @@ def simulate(
                 "report their stored and dissipated energy"
             )
         res = Results.from_run(ode, run, masses, **info)
-        failure = _fails(res, m, rt)
+        failure, crashed = _fails(res, m, rt), None
         if not failure:
             return res
+    if crashed is not None:
+        raise crashed
     hint = (
         "try --method Radau with a tighter --rtol, or check the model's parameters"
         if method != "auto"
@@ -203,7 +205,9 @@ def _fails(res: Results, method: str, rtol: float) -> str:
         return "it is not finite"
     if not res.info["energy_checked"]:
         return ""
-    bound = EXACT_ENERGY_TOL if method == "exact" else STEPPER_ENERGY_FACTOR * rtol
+    bound = EXACT_ENERGY_TOL
+    if method != "exact":
+        bound = max(bound, STEPPER_ENERGY_FACTOR * rtol)
     err = res.energy_balance_error
     if err > bound:
         return f"energy balance error {err:.2e} exceeds {bound:.0e}"

@@ -20,12 +20,12 @@ simulate: {t_end: 0.3 s, dt: 1 ms}
 """
 
 
-def run_bad(tmp_path, capsys, text, *extra):
+def run_bad(tmp_path, capsys, text, *extra, status=2):
     path = tmp_path / "model.yaml"
     path.write_text(textwrap.dedent(text))
     code = main(["simulate", str(path), *extra])
     err = capsys.readouterr().err
-    assert code == 2
+    assert code == status
     assert err.count("\n") == 1, err  # one line
     assert "Traceback" not in err
     return err
@@ -180,5 +180,5 @@ def test_solver_failure_from_cli(tmp_path, capsys, monkeypatch):
         raise netsim.SolverError("the solver (LSODA) failed at t = 0.1 s: boom; try --method Radau")
 
     monkeypatch.setattr(netsim.solve, "simulate", fail)
-    err = run_bad(tmp_path, capsys, GOOD)
+    err = run_bad(tmp_path, capsys, GOOD, status=1)  # a failed run, not a bad command
     assert "try --method Radau" in err

@@ -1,0 +1,115 @@
+"""Property tests over random linear networks, random output grids and run lengths.
+
+Every example is checked against a reference that does not use netsim's reduction or solver
+(``random_networks.reference``: the test's own elimination of the zero-mass nodes, and
+scipy.linalg.expm at each requested instant), or against a second integration method.
+"""
+
+import os
+
+import numpy as np
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+from random_networks import reference, specs
+
+import netsim
+
+CI = os.environ.get("CI") == "true"
+PROFILE = dict(
+    deadline=None,
+    derandomize=CI,  # CI runs the same examples every time; a local run explores new ones
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
+
+
+@st.composite
+def output_requests(draw):
+    """(t_end, dt, t_eval): a random run length and either a random dt (not dividing t_end)
+    or a random non-uniform t_eval."""
+    t_end = 10 ** draw(st.floats(-2.5, np.log10(0.5)))
+    if draw(st.booleans()):
+        dt = t_end / draw(st.floats(3.0, 400.0))
+        return t_end, dt, None
+    pts = draw(st.lists(st.floats(0.0, 1.0), min_size=1, max_size=25))
+    return t_end, None, sorted({p * t_end for p in pts})
+
+
+@settings(max_examples=40, **PROFILE)
+@given(spec=specs(), request=output_requests())
+def test_exact_and_lsoda_agree_at_every_requested_instant(spec, request):
+    t_end, dt, t_eval = request
+    net = spec.network()
+    try:
+        ex = netsim.simulate(net, t_end, dt=dt, t_eval=t_eval, method="exact")
+    except netsim.ReductionError:
+        assume(False)
+    ls = netsim.simulate(net, t_end, dt=dt, t_eval=t_eval, method="LSODA")
+    assert np.array_equal(ex.t, ls.t)
+    if t_eval is not None:
+        assert np.array_equal(ex.t, np.asarray(t_eval))
+    else:
+        assert ex.t[-1] == t_end and np.allclose(np.diff(ex.t)[:-1], dt, rtol=1e-9)
+    # relative to the network's largest displacement (a node that hardly moves has no scale)
+    scale = max(max(np.max(np.abs(ex[f"{n}.x"])) for n in spec.names()), 1e-300)
+    for name in spec.names():
+        assert np.max(np.abs(ex[f"{name}.x"] - ls[f"{name}.x"])) <= 1e-7 * scale, name
+    # the independent reference at the same instants
+    ref = reference(spec, ex.t)
+    assert ref is not None
+    X = ref[0]
+    for i, name in enumerate(spec.names()):
+        scale = max(np.max(np.abs(X)), 1e-300)
+        assert np.max(np.abs(ex[f"{name}.x"] - X[i])) <= 1e-9 * scale, name
+
+
+@settings(max_examples=40, **PROFILE)
+@given(spec=specs(max_masses=4), t_end=st.floats(0.02, 1.0))
+def test_largest_crush_is_the_maximum_of_a_dense_sample(spec, t_end):
+    """Every node's reported maximum crush equals the maximum of a dense sample of the exact
+    solution (the test's own expm), to within the sample spacing times the largest speed."""
+    net = spec.network()
+    names = spec.names()
+    try:
+        res = netsim.simulate(net, t_end, max_crush_of=names)
+    except netsim.NetsimError:
+        assume(False)
+    times = np.linspace(0.0, t_end, 4001)
+    ref = reference(spec, times)
+    assume(ref is not None)
+    X = ref[0]
+    spacing = times[1]
+    for i, name in enumerate(names):
+        C, t_c = res.max_crush(name)
+        sampled = np.max(X[i])
+        speed = np.max(np.abs(np.diff(X[i]))) / spacing
+        scale = max(np.max(np.abs(X[i])), 1e-12)
+        assert C >= sampled - 1e-9 * scale, name  # nothing larger was missed
+        assert C <= sampled + speed * spacing + 1e-9 * scale, name  # and nothing invented
+        assert 0.0 <= t_c <= t_end
+
+
+@settings(max_examples=200, **PROFILE)
+@given(
+    spec=specs(mass=(1e-3, 1e4), spring=(1e2, 1e8), damper=(1e-1, 1e6)),
+    t_end=st.floats(1e-3, 10.0),
+    n_out=st.integers(2, 30),
+)
+def test_default_path_is_right_or_says_why(spec, t_end, n_out):
+    """The campaign of issue 8, wider: the default path either agrees with the independent
+    reference (motion to 1e-6 of the largest displacement, energy account to 1e-6 of E0) or
+    fails with a NetsimError.  It never returns a wrong or non-finite answer."""
+    net = spec.network()
+    t_eval = np.linspace(0.0, t_end, n_out)
+    try:
+        res = netsim.simulate(net, t_end, t_eval=t_eval)
+    except netsim.NetsimError as exc:
+        assert str(exc)  # a message, which the CLI prints on one line
+        return
+    ref = reference(spec, res.t)
+    assert ref is not None, "netsim solved a network whose balances are singular"
+    X, _, dissipated, e0 = ref
+    scale = max(np.max(np.abs(X)), 1e-300)
+    for i, name in enumerate(spec.names()):
+        assert np.all(np.isfinite(res[f"{name}.x"]))
+        assert np.max(np.abs(res[f"{name}.x"] - X[i])) <= 1e-6 * scale, name
+    assert np.max(np.abs(res.energy["dissipated"] - dissipated)) <= 1e-6 * e0 + 1e-300
