@@ -67,13 +67,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     model = spec.load(args.model)
     if args.set:
         model = model.with_overrides(args.set)
-    settings = model.run_settings()
-    for key, value in (("method", args.method), ("rtol", args.rtol), ("atol", args.atol)):
-        if value is not None:
-            settings[key] = value
-    if args.t_end is not None:
-        settings["t_end"] = model.quantity(args.t_end, "s", "--t-end")
     net = model.network()
+    given = {"t_end": args.t_end, "method": args.method, "rtol": args.rtol, "atol": args.atol}
+    settings = model.run_settings(
+        {k: v for k, v in given.items() if v is not None}, net=net, max_rows=args.max_rows
+    )
     update, close = _progress(settings["t_end"])
     try:
         res = simulate(net, progress=update, **settings)
@@ -154,8 +152,9 @@ def cmd_validate(args: argparse.Namespace) -> int:
     from netsim.reduce import reduce
 
     model = spec.load(args.model)
-    model.run_settings()
-    ode = reduce(assemble(model.network()))
+    net = model.network()
+    model.run_settings(net=net)
+    ode = reduce(assemble(net))
     r, names = ode.roles, ode.dae.node_names
     roles = ", ".join(
         f"{label}: {', '.join(names[i] for i in idx)}"
@@ -420,6 +419,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", help="results file, .csv or .json")
     s.add_argument("--plot", help="figure file, .png")
     s.add_argument("--set", nargs="+", metavar="NAME=VALUE", help="override parameters or keys")
+    s.add_argument(
+        "--max-rows",
+        type=int,
+        metavar="N",
+        help="allow an output of up to N rows (default: up to 10 million values in all)",
+    )
     s.add_argument("--force", action="store_true", help="overwrite existing output files")
     s.set_defaults(func=cmd_simulate)
 

@@ -25,22 +25,45 @@ from __future__ import annotations
 import difflib
 import functools
 import keyword
+import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, NoReturn
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    StrictBool,
+    ValidationError,
+    create_model,
+)
+from yaml.constructor import SafeConstructor
+from yaml.resolver import Resolver
 
 from netsim.elements import element_types
 from netsim.errors import NetsimError
 from netsim.network import Network
-from netsim.units import to_si
+from netsim.solve import METHODS
+from netsim.units import shorten, split_quantity, to_si
+
+
+def _no_bool(value: Any) -> Any:
+    # pydantic would read true as 1.0; a boolean where a number goes is a mistake
+    if isinstance(value, bool):
+        raise ValueError(f"expected a number, got {str(value).lower()}")
+    return value
+
 
 Quantity = Annotated[
     float | str,
+    BeforeValidator(_no_bool),
     Field(description="an SI number, a quantity string such as '35 km/h', or a parameter name"),
 ]
+Tolerance = Annotated[float, BeforeValidator(_no_bool), Field(gt=0, allow_inf_nan=False)]
 
 
 class NodeSpec(BaseModel):
@@ -48,7 +71,7 @@ class NodeSpec(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
     mass: Quantity | None = Field(None, description="mass [kg]; omitted: a zero-mass node")
-    fixed: bool = Field(False, description="held at x0 for all time (pole, barrier)")
+    fixed: StrictBool = Field(False, description="held at x0 for all time (pole, barrier)")
     x0: Quantity | None = Field(None, description="initial position [m], +x toward the obstacle")
     v0: Quantity | None = Field(None, description="initial velocity [m/s], +x toward the obstacle")
 
@@ -57,11 +80,13 @@ class SimulateSpec(BaseModel):
     """How to run the model (every field can be overridden on the command line)."""
 
     model_config = ConfigDict(extra="forbid")
-    t_end: Quantity = Field(description="end time [s]")
-    dt: Quantity | None = Field(None, description="output step [s]; omitted: solver steps")
-    method: str = Field("auto", description="auto, exact, LSODA, BDF, Radau, RK45, DOP853")
-    rtol: float = Field(1e-9, gt=0, description="relative tolerance")
-    atol: float = Field(1e-12, gt=0, description="absolute tolerance")
+    t_end: Quantity = Field(description="end time [s], > 0")
+    dt: Quantity | None = Field(
+        None, description="output step [s], 0 < dt <= t_end; omitted: solver steps"
+    )
+    method: Literal[METHODS] = Field("auto", description="solver; auto picks exact or LSODA")
+    rtol: Tolerance = Field(1e-9, description="relative tolerance")
+    atol: Tolerance = Field(1e-12, description="absolute tolerance")
     max_crush: list[str] | None = Field(
         None, description="nodes or elements whose maximum crush is located (default: masses)"
     )
@@ -135,12 +160,139 @@ def json_schema() -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------------------------------
-# Loading with line numbers
+# Reading: bounded, UTF-8, plain YAML data, and the line of every key, in one pass
 # ---------------------------------------------------------------------------------------------
-def _line_map(text: str, source: str) -> dict[tuple, int]:
-    """Key path -> 1-based line of every mapping key; refuses duplicate keys."""
+MAX_MODEL_BYTES = 10 * 2**20  # a model of 100,000 elements is about 8 MB
+MAX_DEPTH = 20  # a model file nests 4 levels deep
+_PLAIN_TAGS = {
+    f"tag:yaml.org,2002:{t}" for t in ("str", "int", "float", "bool", "null", "seq", "map")
+}
+# what YAML forbids in a stream (PyYAML's Reader.NON_PRINTABLE)
+_NON_PRINTABLE = re.compile(
+    "[^\x09\x0a\x0d\x20-\x7e\x85\xa0-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]"
+)
+
+
+class _Refused(Exception):
+    """A YAML construct that model files do not allow, with the mark of where it starts."""
+
+    def __init__(self, message: str, mark) -> None:
+        self.message, self.mark = message, mark
+
+
+class _PlainComposer(yaml.composer.Composer):
+    """The YAML composer, refusing what plain data does not need before it is built: aliases
+    (a self-referencing one never ends, a "billion laughs" one takes gigabytes), tags other
+    than the plain ones, and nesting deeper than MAX_DEPTH."""
+
+    _depth = 0
+
+    def compose_node(self, parent, index):
+        event = self.peek_event()
+        if isinstance(event, yaml.AliasEvent):
+            raise _Refused(
+                f"YAML alias '*{event.anchor}' is not allowed in a model file (write the value "
+                "out where it is used)",
+                event.start_mark,
+            )
+        tag = getattr(event, "tag", None)
+        if tag not in (None, "!") and tag not in _PLAIN_TAGS:
+            shown = tag.replace("tag:yaml.org,2002:", "!!")
+            raise _Refused(
+                f"YAML tag '{shown}' is not allowed in a model file (write plain numbers, text, "
+                "lists and mappings; quote text that starts with '!')",
+                event.start_mark,
+            )
+        self._depth += 1
+        try:
+            if self._depth > MAX_DEPTH:
+                raise _Refused(
+                    f"nesting deeper than {MAX_DEPTH} levels (a model file needs 4)",
+                    event.start_mark,
+                )
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+
+try:  # libyaml scans and parses in C; the composing above stays in Python, to keep its limits
+    from yaml.cyaml import CParser as _FastParser
+
+    class _Loader(_PlainComposer, _FastParser, SafeConstructor, Resolver):
+        def __init__(self, text: str) -> None:
+            _FastParser.__init__(self, text)
+            _PlainComposer.__init__(self)
+            SafeConstructor.__init__(self)
+            Resolver.__init__(self)
+
+except ImportError:  # PyYAML without libyaml
+
+    class _Loader(  # type: ignore[no-redef]
+        yaml.reader.Reader,
+        yaml.scanner.Scanner,
+        yaml.parser.Parser,
+        _PlainComposer,
+        SafeConstructor,
+        Resolver,
+    ):
+        def __init__(self, text: str) -> None:
+            yaml.reader.Reader.__init__(self, text)
+            yaml.scanner.Scanner.__init__(self)
+            yaml.parser.Parser.__init__(self)
+            _PlainComposer.__init__(self)
+            SafeConstructor.__init__(self)
+            Resolver.__init__(self)
+
+
+def _read_text(path: Path) -> str:
+    """The file's text: at most MAX_MODEL_BYTES, UTF-8 (a BOM is allowed), no binary data."""
+    source = str(path)
     try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_MODEL_BYTES + 1)  # a device (/dev/zero) or a stream never ends
+    except OSError as exc:
+        raise NetsimError(f"cannot read model file: {exc.strerror}", source) from None
+    if len(raw) > MAX_MODEL_BYTES:
+        raise NetsimError(
+            f"more than {MAX_MODEL_BYTES // 2**20} MB: too large for a model file (is this "
+            "the right file?)",
+            source,
+        )
+    if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
+        raise NetsimError("the file is UTF-16 text; save it as UTF-8", source)
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = raw.count(b"\n", 0, exc.start) + 1
+        raise NetsimError(
+            f"not UTF-8 text (byte 0x{raw[exc.start]:02x}: binary data, or another encoding "
+            "such as Latin-1); model files are UTF-8: save it as UTF-8 (e.g. iconv -f latin1 "
+            "-t utf-8)",
+            f"{source}:{line}",
+        ) from None
+    bad = _NON_PRINTABLE.search(text)
+    if bad:
+        line = text.count("\n", 0, bad.start()) + 1
+        what = (
+            "binary data (a NUL byte)"
+            if bad.group() == "\0"
+            else (f"character U+{ord(bad.group()):04X}, which YAML does not allow")
+        )
+        raise NetsimError(f"{what}: this is not a YAML model file", f"{source}:{line}")
+    return text
+
+
+def parse_yaml(text: str, source: str) -> tuple[Any, dict[tuple, int]]:
+    """Plain data of one YAML document, and key path -> 1-based line of every key and item.
+
+    Only mappings with text keys, sequences and plain scalars (text, numbers, booleans, null)
+    are accepted; every refusal is a one-line NetsimError with ``source:line``.
+    """
+    loader = _Loader(text)
+    try:
+        root = loader.get_single_node()
+    except _Refused as exc:
+        raise NetsimError(exc.message, f"{source}:{exc.mark.line + 1}") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"{source}:{mark.line + 1}" if mark else source
@@ -148,13 +300,22 @@ def _line_map(text: str, source: str) -> dict[tuple, int]:
         raise NetsimError(
             f"YAML syntax error: {problem} (check indentation and quoting)", where
         ) from None
+    finally:
+        loader.dispose()
     lines: dict[tuple, int] = {}
 
-    def walk(node, path):
+    def refuse(message: str, node, path: tuple) -> NoReturn:
+        where = f"{source}:{node.start_mark.line + 1}"
+        raise NetsimError(message, f"{where} {'.'.join(map(str, path))}" if path else where)
+
+    def build(node, path: tuple) -> Any:
         if isinstance(node, yaml.MappingNode):
+            out: dict[str, Any] = {}
             seen: dict[str, int] = {}
             for key, value in node.value:
-                k = key.value
+                if not isinstance(key, yaml.ScalarNode):
+                    refuse("a mapping key must be a name, not a list or mapping", key, path)
+                k = key.value  # keys are names: "1" or "yes" stay text
                 line = key.start_mark.line + 1
                 if k in seen:
                     raise NetsimError(
@@ -163,15 +324,23 @@ def _line_map(text: str, source: str) -> dict[tuple, int]:
                     )
                 seen[k] = line
                 lines[(*path, k)] = line
-                walk(value, (*path, k))
-        elif isinstance(node, yaml.SequenceNode):
+                out[k] = build(value, (*path, k))
+            return out
+        if isinstance(node, yaml.SequenceNode):
+            items = []
             for i, item in enumerate(node.value):
                 lines[(*path, i)] = item.start_mark.line + 1
-                walk(item, (*path, i))
+                items.append(build(item, (*path, i)))
+            return items
+        if node.tag in _PLAIN_TAGS - {"tag:yaml.org,2002:str"}:
+            try:
+                return loader.construct_object(node)
+            except Exception:  # what a scalar's constructor raises is not ours to know
+                kind = node.tag.rsplit(":", 1)[-1]
+                refuse(f"cannot read {shorten(node.value)} as {kind}", node, path)
+        return node.value  # text, and what YAML 1.1 would make a date or a merge key
 
-    if root is not None:
-        walk(root, ())
-    return lines
+    return (None if root is None else build(root, ())), lines
 
 
 @dataclass
@@ -181,11 +350,15 @@ class Model:
     spec: BaseModel
     source: str = "<model>"
     lines: dict[tuple, int] | None = None
+    overridden: frozenset[tuple] = frozenset()  # key paths given with --set, not in the file
 
     def where(self, *path: Any) -> str:
-        """``file:line key.path`` for error messages (the nearest enclosing key's line)."""
+        """``file:line key.path`` for error messages (the nearest enclosing key's line), or
+        ``--set key.path`` for a value given on the command line."""
         lines = self.lines or {}
         p = tuple(path)
+        if any(p[:n] in self.overridden for n in range(1, len(p) + 1)):
+            return f"--set {'.'.join(map(str, path))}"
         while p and p not in lines:
             p = p[:-1]
         loc = f"{self.source}:{lines[p]}" if p in lines else self.source
@@ -193,6 +366,11 @@ class Model:
 
     # -- quantities ---------------------------------------------------------------------------
     def quantity(self, value: Any, unit: str, *path: Any) -> float:
+        """``value`` (number, quantity string or parameter name) in SI ``unit``; errors name
+        the key ``path`` with its file:line."""
+        return self._quantity_at(value, unit, self.where(*path))
+
+    def _quantity_at(self, value: Any, unit: str, where: str) -> float:
         params = self.spec.parameters
         if isinstance(value, str) and value.strip() in params:
             value = params[value.strip()]
@@ -206,10 +384,8 @@ class Model:
                     if close
                     else (f"declare it under parameters (known: {', '.join(params) or 'none'})")
                 )
-                raise NetsimError(
-                    f"unknown parameter '{value}' ({hint})", self.where(*path)
-                ) from None
-            raise exc.located(self.where(*path)) from None
+                raise NetsimError(f"unknown parameter '{value}' ({hint})", where) from None
+            raise exc.located(where) from None
 
     # -- building -------------------------------------------------------------------------------
     def network(self) -> Network:
@@ -235,6 +411,13 @@ class Model:
                 if exc.where:
                     raise
                 raise NetsimError(exc.message, self.where("nodes", name)) from None
+        if not any(n.mass > 0 for n in net.nodes.values()):
+            # a crash model is the motion of masses: without one there is nothing to report
+            raise NetsimError(
+                "the network has no mass: give at least one node a mass (e.g. car: {mass: "
+                "873 kg, v0: 10 m/s})",
+                self.where("nodes"),
+            )
         for name, el in spec.elements.items():
             cls = types[el.type]
             ports = [getattr(el, _port_field(p)) for p in cls.ports]
@@ -259,20 +442,86 @@ class Model:
                 raise NetsimError(exc.message, self.where("elements", name)) from None
         return net
 
-    def run_settings(self) -> dict[str, Any]:
-        """Keyword arguments of :func:`netsim.simulate` from the ``simulate`` section (SI)."""
+    def run_settings(
+        self,
+        overrides: dict[str, Any] | None = None,
+        net: Network | None = None,
+        max_rows: int | None = None,
+    ) -> dict[str, Any]:
+        """Keyword arguments of :func:`netsim.simulate` from the ``simulate`` section (SI),
+        checked: 0 < dt <= t_end, a known method, finite tolerances.
+
+        ``overrides``: values given on the command line (keys of the section, e.g.
+        ``{"t_end": "300 ms"}``); their errors name the option (``--t-end``).  With ``net``
+        (this model's network) the run itself is checked too: ``exact`` needs a linear
+        network, and the output may not exceed :data:`netsim.sizes.MAX_VALUES` values (or
+        ``max_rows`` rows, when given).
+        """
+        given = dict(overrides or {})
+
+        def where(key: str, *rest: Any) -> str:
+            if key in given:
+                return f"--{key.replace('_', '-')}"
+            return self.where("simulate", key, *rest)
+
         s = self.spec.simulate
-        out: dict[str, Any] = {
-            "t_end": self.quantity(s.t_end, "s", "simulate", "t_end"),
-            "method": s.method,
-            "rtol": s.rtol,
-            "atol": s.atol,
-        }
+        if given:
+            merged = {**s.model_dump(exclude_none=True), **given}
+            try:
+                s = SimulateSpec.model_validate(merged)
+            except ValidationError as exc:
+                path, message = _describe_error(exc.errors()[0], merged)
+                raise NetsimError(message, where(*path)) from None
+        t_end = self._quantity_at(s.t_end, "s", where("t_end"))
+        if not (math.isfinite(t_end) and t_end > 0):
+            raise NetsimError(f"t_end must be a positive time, got {t_end:g} s", where("t_end"))
+        out: dict[str, Any] = {"t_end": t_end, "method": s.method, "rtol": s.rtol, "atol": s.atol}
         if s.dt is not None:
-            out["dt"] = self.quantity(s.dt, "s", "simulate", "dt")
+            dt = self._quantity_at(s.dt, "s", where("dt"))
+            if not (math.isfinite(dt) and dt > 0):
+                raise NetsimError(f"dt must be a positive time, got {dt:g} s", where("dt"))
+            if dt > t_end:
+                raise NetsimError(
+                    f"dt = {dt:g} s is longer than t_end = {t_end:g} s, so the output would be "
+                    "one row; choose dt <= t_end",
+                    where("dt"),
+                )
+            out["dt"] = dt
         if s.max_crush is not None:
             out["max_crush_of"] = list(s.max_crush)
+        if net is not None:
+            if max_rows is not None and max_rows < 1:
+                raise NetsimError(f"must be a number of rows >= 1, got {max_rows}", "--max-rows")
+            if s.method == "exact":
+                self._check_exact(net, where("method"))
+            from netsim import sizes
+
+            size = sizes.estimate_output(net, t_end, out.get("dt"))
+            try:
+                sizes.check_output(size, max_rows)
+            except NetsimError as exc:
+                key = "dt" if "dt" in out and "t_end" not in given else "t_end"
+                raise exc.located(where(key)) from None
         return out
+
+    @staticmethod
+    def _check_exact(net: Network, where: str) -> None:
+        from netsim.assemble import assemble
+        from netsim.linear import is_lti
+        from netsim.reduce import reduce
+
+        if not is_lti(reduce(assemble(net))):
+            nonlinear = [
+                f"'{el.name}' ({el.type.type_name})"
+                for el in net.elements.values()
+                if not el.type.linear or el.type.n_states
+            ]
+            culprits = f": {', '.join(nonlinear[:3])}" if nonlinear else ""
+            raise NetsimError(
+                "method 'exact' needs a linear, time-invariant network, and this one is not"
+                f"{culprits}; use auto, LSODA or Radau",
+                where,
+            )
 
     # -- writing -------------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -286,14 +535,19 @@ class Model:
         """A copy with ``NAME=VALUE`` assignments applied: a parameter name, or a dotted key
         path such as ``nodes.car.v0`` or ``simulate.t_end``."""
         data = self.to_dict()
+        overridden = set(self.overridden)
         for item in assignments:
             name, sep, raw = item.partition("=")
             name = name.strip()
             if not sep or not name:
                 raise NetsimError(f"--set '{item}': write NAME=VALUE, e.g. --set m='900 kg'")
-            value = yaml.safe_load(raw) if raw.strip() else raw
+            try:
+                value = parse_yaml(raw, "--set")[0] if raw.strip() else raw
+            except NetsimError as exc:
+                raise NetsimError(f"--set '{item}': cannot read the value: {exc.message}") from None
             if name in data.get("parameters", {}):
                 data["parameters"][name] = value
+                overridden.add(("parameters", name))
                 continue
             keys = name.split(".")
             target = data
@@ -308,7 +562,8 @@ class Model:
             if not isinstance(target, dict):
                 raise NetsimError(f"--set '{item}': '{name}' is not a key path of the model")
             target[keys[-1]] = value
-        return from_dict(data, self.source, self.lines)
+            overridden.add(tuple(keys))
+        return from_dict(data, self.source, self.lines, frozenset(overridden))
 
 
 def _describe_error(err: dict[str, Any], data: dict[str, Any]) -> tuple[tuple, str]:
@@ -325,8 +580,24 @@ def _describe_error(err: dict[str, Any], data: dict[str, Any]) -> tuple[tuple, s
         el_type = loc.pop(2)
     else:
         el_type = None
+    union_member = len(loc) >= 2 and loc[-1] in ("float", "str") and kind.endswith("_type")
+    if union_member:  # a Quantity (number or text) given something else
+        loc.pop()
     path = tuple(loc)
     field = str(loc[-1]) if loc else ""
+    got = shorten(err.get("input"))
+    if union_member:
+        return path, (
+            f"expected a number, a quantity such as '10 kg' or a parameter name, got {got}"
+        )
+    if kind == "value_error":
+        return path, str(err["ctx"]["error"])
+    if kind == "literal_error" and field == "method":
+        close = difflib.get_close_matches(str(err.get("input")), METHODS, n=1)
+        hint = f"did you mean '{close[0]}'? " if close else ""
+        return path, f"unknown method {got} ({hint}choose from {', '.join(METHODS)})"
+    if kind == "bool_type":
+        return path, f"expected true or false, got {got}"
     if kind == "union_tag_invalid":
         given = err.get("ctx", {}).get("tag", "?")
         close = difflib.get_close_matches(str(given), list(element_types()), n=1)
@@ -352,11 +623,17 @@ def _describe_error(err: dict[str, Any], data: dict[str, Any]) -> tuple[tuple, s
         return path, f"unknown key '{field}' (see 'netsim schema' for the allowed keys)"
     if kind == "missing":
         return path, f"missing required key '{field}'"
-    return path, f"{err['msg']} (got {err.get('input')!r})"
+    return path, f"{err['msg']} (got {got})"
 
 
-def from_dict(data: Any, source: str = "<model>", lines: dict[tuple, int] | None = None) -> Model:
-    """Validate a parsed model file; errors name ``source:line key.path``."""
+def from_dict(
+    data: Any,
+    source: str = "<model>",
+    lines: dict[tuple, int] | None = None,
+    overridden: frozenset[tuple] = frozenset(),
+) -> Model:
+    """Validate a parsed model file; errors name ``source:line key.path`` (``--set key.path``
+    for the ``overridden`` key paths)."""
     if not isinstance(data, dict):
         raise NetsimError(
             "a model file must be a mapping with name, nodes, elements, simulate", source
@@ -378,28 +655,68 @@ def from_dict(data: Any, source: str = "<model>", lines: dict[tuple, int] | None
             close = difflib.get_close_matches(str(err["loc"][-1]), missing, n=1)
             if close:
                 message += f"; did you mean '{close[0]}'?"
-        model = Model(None, source, lines)  # type: ignore[arg-type]
+        model = Model(None, source, lines, overridden)  # type: ignore[arg-type]
         raise NetsimError(message, model.where(*path)) from None
-    names = set(spec.nodes)
-    clash = sorted(names & set(spec.elements))
-    model = Model(spec, source, lines)
+    model = Model(spec, source, lines, overridden)
+    _check_names(model)
+    clash = sorted(set(spec.nodes) & set(spec.elements))
     if clash:
         raise NetsimError(
             f"'{clash[0]}' names both a node and an element; rename one",
             model.where("elements", clash[0]),
         )
+    for name, value in spec.parameters.items():
+        # every quantity string passes the grammar now, also one that no key uses (yet)
+        if isinstance(value, str) and value.strip() not in spec.parameters:
+            try:
+                split_quantity(value)
+            except NetsimError as exc:
+                if not value.strip().isidentifier():
+                    raise exc.located(model.where("parameters", name)) from None
+    for i, target in enumerate(spec.simulate.max_crush or []):
+        el = spec.elements.get(target)
+        if target in spec.nodes or (el is not None and len(element_types()[el.type].ports) == 2):
+            continue
+        candidates = list(spec.nodes) + list(spec.elements)
+        close = difflib.get_close_matches(target, candidates, n=1)
+        hint = f"did you mean '{close[0]}'? " if close else ""
+        raise NetsimError(
+            f"max_crush target '{target}' is not a node or a two-node element ({hint}nodes: "
+            f"{', '.join(spec.nodes)})",
+            model.where("simulate", "max_crush", i),
+        )
     return model
+
+
+# Names become column prefixes (NODE.x, ELEMENT.f), comma-separated --y lists and --set key
+# paths, so '.', ',', '=' and blanks cannot be part of them.
+_NAME = re.compile(r"[^\W\d][\w-]*")
+
+
+def _check_names(model: Model) -> None:
+    spec = model.spec
+    for section, names in (("nodes", spec.nodes), ("elements", spec.elements)):
+        for name in names:
+            if not _NAME.fullmatch(name):
+                raise NetsimError(
+                    f"name {shorten(name)} is not allowed: a name starts with a letter or '_' "
+                    "and has only letters, digits, '_' and '-' (no '.', which separates "
+                    "NODE.x in the results)",
+                    model.where(section, name),
+                )
+    for name in spec.parameters:
+        if not name.isidentifier():
+            raise NetsimError(
+                f"parameter name {shorten(name)} is not allowed: use letters, digits and '_', "
+                "starting with a letter or '_' (e.g. k_crush)",
+                model.where("parameters", name),
+            )
 
 
 def load(path: str | Path) -> Model:
     """Read and validate a model file; every error is a one-line NetsimError with file:line."""
     p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise NetsimError(f"cannot read model file: {exc.strerror}", str(p)) from None
-    lines = _line_map(text, str(p))
-    data = yaml.safe_load(text)
+    data, lines = parse_yaml(_read_text(p), str(p))
     return from_dict(data, str(p), lines)
 
 

@@ -1,17 +1,41 @@
-"""Quantities in, SI floats out (pint does the parsing and the dimension check).
+"""Quantities in, SI floats out (a strict grammar first, then pint for the units).
 
 A quantity is a plain number (already SI) or a string such as ``"35 km/h"``, ``"873 kg"``,
-``"19.5 kN*s/m"``, ``"80 ms"``.  :func:`to_si` converts it to the SI unit a parameter declares
-and refuses a wrong dimension.  The pint registry is built on first use (and its parsed
-definitions cached on disk), so a model given in plain numbers never pays for it.
+``"19.5 kN*s/m"``, ``"80 ms"``, ``"9.81 m/s^2"``.  :func:`to_si` converts it to the SI unit a
+parameter declares and refuses a wrong dimension.
+
+pint evaluates whatever it is given as an expression (``10**10**10 kg`` pins a CPU for ever), so
+a quantity string is read with a strict grammar before pint sees any of it::
+
+    quantity := number [unit]                     at most MAX_QUANTITY_CHARS characters
+    number   := [+-] digits [. digits] [e [+-] d{1,3}]
+    unit     := ["1" "/"] factor {("*" | "/" | "·" | " ") factor}
+    factor   := name [("^" | "**") [+-] digit]  |  "(" unit ")" [power]    (nesting <= 2)
+    name     := a letter or "_", then letters, digits or "_"  (kg, km, N, µm, standard_gravity)
+
+Only the unit text goes to pint (``parse_units``), and its conversion factor to the target unit
+is cached, so a fit that reads the same units thousands of times parses each once.  The pint
+registry is built on first use (its parsed definitions cached on disk), so a model given in
+plain numbers never pays for it.
 """
 
 from __future__ import annotations
 
 import functools
+import re
 from typing import Any
 
 from netsim.errors import NetsimError
+
+MAX_QUANTITY_CHARS = 80
+MAX_PAREN_DEPTH = 2
+
+_NUMBER = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d{1,3})?")
+# One token of a unit expression; whitespace is kept because it multiplies ("kg m/s").
+_TOKEN = re.compile(
+    r"(?P<name>[^\W\d]\w*)|(?P<pow>\^|\*\*)|(?P<op>[*/·])|(?P<num>[+-]?\d+)"
+    r"|(?P<lp>\()|(?P<rp>\))|(?P<sp>\s+)"
+)
 
 
 @functools.cache
@@ -24,6 +48,111 @@ def registry():
         return pint.UnitRegistry()
 
 
+def shorten(value: Any, limit: int = 40) -> str:
+    """``repr`` of a user value, cut to ``limit`` characters so an error stays one short line."""
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[: limit - 5]}...{text[-2:]}"
+
+
+def split_quantity(text: str) -> tuple[float, str]:
+    """``(number, unit text)`` of a quantity string, by the module's grammar (pint unused).
+
+    Raises :class:`NetsimError` for anything else, in time linear in the (bounded) length.
+    """
+    s = text.strip()
+    if len(s) > MAX_QUANTITY_CHARS:
+        raise NetsimError(
+            f"quantity {shorten(text)} is {len(s)} characters long, more than "
+            f"{MAX_QUANTITY_CHARS} (write a number and a unit, e.g. '12.5 N/m')"
+        )
+    m = _NUMBER.match(s)
+    if not m:
+        raise NetsimError(
+            f"cannot read {shorten(text)} as a quantity: it must start with a number "
+            "(write e.g. '12.5 N/m')"
+        )
+    unit = s[m.end() :].strip()
+    if unit and not _unit_ok(unit):
+        raise NetsimError(
+            f"cannot read {shorten(text)} as a quantity (write a number, then unit names joined "
+            "by *, / or spaces with small integer powers, e.g. '12.5 kN*s/m' or '9.81 m/s^2')"
+        )
+    return float(m.group()), unit
+
+
+def _unit_ok(unit: str) -> bool:
+    """True when ``unit`` follows the ``unit`` rule of the grammar (a token state machine)."""
+    tokens = []
+    pos = 0
+    while pos < len(unit):
+        m = _TOKEN.match(unit, pos)
+        if not m:
+            return False
+        tokens.append((m.lastgroup, m.group()))
+        pos = m.end()
+    # spaces around operators are layout; between two operands they multiply
+    cleaned: list[tuple[str, str]] = []
+    for i, (kind, tok) in enumerate(tokens):
+        if kind != "sp":
+            cleaned.append((kind, tok))
+            continue
+        prev = tokens[i - 1][0] if i else None
+        nxt = tokens[i + 1][0] if i + 1 < len(tokens) else None
+        if prev in ("name", "rp", "num") and nxt in ("name", "lp"):
+            cleaned.append(("op", "*"))
+    # states: "operand" (a name, "(" or the leading "1" of "1/s" must come), "exponent" (after
+    # ^ or **), "after" (an operand ended: power, operator or ")" may come), "done" (an exponent
+    # ended: operator or ")" may come)
+    depth, state = 0, "operand"
+    for i, (kind, tok) in enumerate(cleaned):
+        if state == "operand":
+            if kind == "name":
+                state = "after"
+            elif kind == "lp" and depth < MAX_PAREN_DEPTH:
+                depth += 1
+            elif kind == "num" and tok == "1" and i == 0 and cleaned[1:2] == [("op", "/")]:
+                state = "done"
+            else:
+                return False
+        elif state == "exponent":
+            if kind != "num" or len(tok.lstrip("+-")) != 1:
+                return False
+            state = "done"
+        elif kind == "pow" and state == "after":
+            state = "exponent"
+        elif kind == "op":
+            state = "operand"
+        elif kind == "rp" and depth > 0:
+            depth -= 1
+            state = "after"
+        else:
+            return False
+    return state in ("after", "done") and depth == 0
+
+
+@functools.lru_cache(maxsize=1024)
+def _factor(unit: str, target: str) -> float:
+    """SI value of one ``unit`` expressed in ``target`` (checked for dimension)."""
+    ureg = registry()
+    try:
+        source = ureg.parse_units(unit)
+    except Exception:
+        raise NetsimError(
+            f"unknown unit '{unit}' (write SI or common units such as kg, m, s, N, km/h, ms)"
+        ) from None
+    goal = ureg.parse_units(target) if target else ureg.dimensionless
+    if ureg.Quantity(1, source).dimensionality != ureg.Quantity(1, goal).dimensionality:
+        shown = f"{ureg.Quantity(1, source).units:~}" or "no unit"
+        raise NetsimError(
+            f"has units of {shown} ({ureg.Quantity(1, source).dimensionality}), expected "
+            f"{target or 'no unit'} ({ureg.Quantity(1, goal).dimensionality})"
+        )
+    if ureg.Quantity(0.0, source).to(goal).magnitude != 0.0:
+        # an offset scale (degC): a factor would be wrong
+        raise NetsimError(f"unit '{unit}' has an offset; write the value in {target}")
+    return float(ureg.Quantity(1.0, source).to(goal).magnitude)
+
+
 def to_si(value: Any, unit: str) -> float:
     """``value`` (number or quantity string) in the SI unit ``unit`` (``""``: dimensionless)."""
     if isinstance(value, bool):
@@ -31,23 +160,20 @@ def to_si(value: Any, unit: str) -> float:
     if isinstance(value, int | float):
         return float(value)
     if not isinstance(value, str):
-        raise NetsimError(f"expected a number or a quantity such as '10 {unit}', got {value!r}")
-    try:
-        return float(value)  # YAML 1.1 reads "1e5" as a string: a bare number is SI
-    except ValueError:
-        pass
-    ureg = registry()
-    try:
-        q = ureg.Quantity(value.strip())
-    except Exception:
         raise NetsimError(
-            f"cannot read '{value}' as a quantity (write e.g. '12.5 {unit or 'm'}')"
-        ) from None
-    target = ureg.Quantity(1, unit) if unit else ureg.Quantity(1)
-    if q.dimensionality != target.dimensionality:
-        shown = f"{q.units:~}" or "no unit"
-        raise NetsimError(
-            f"'{value}' has units of {shown} ({q.dimensionality}), expected {unit or 'no unit'} "
-            f"({target.dimensionality})"
+            f"expected a number or a quantity such as '10 {unit}', got {shorten(value)}"
         )
-    return float(q.to(target.units).magnitude)
+    if len(value) <= MAX_QUANTITY_CHARS:
+        try:
+            return float(value)  # YAML 1.1 reads "1e5" as a string: a bare number is SI
+        except ValueError:
+            pass
+    number, unit_text = split_quantity(value)
+    if not unit_text:
+        return number
+    try:
+        return number * _factor(unit_text, unit)
+    except NetsimError as exc:
+        if exc.message.startswith("has units"):
+            raise NetsimError(f"'{value.strip()}' {exc.message}") from None
+        raise
