@@ -26,7 +26,9 @@ import difflib
 import functools
 import keyword
 import math
+import os
 import re
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal, NoReturn
@@ -249,7 +251,10 @@ def _read_text(path: Path) -> str:
     source = str(path)
     try:
         with open(path, "rb") as fh:
-            raw = fh.read(MAX_MODEL_BYTES + 1)  # a device (/dev/zero) or a stream never ends
+            mode = os.fstat(fh.fileno()).st_mode
+            if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+                raise NetsimError("is a device, not a model file", source)
+            raw = fh.read(MAX_MODEL_BYTES + 1)  # a pipe may never end: read no more than this
     except OSError as exc:
         raise NetsimError(f"cannot read model file: {exc.strerror}", source) from None
     if len(raw) > MAX_MODEL_BYTES:
@@ -447,6 +452,7 @@ class Model:
         overrides: dict[str, Any] | None = None,
         net: Network | None = None,
         max_rows: int | None = None,
+        check_size: bool = True,
     ) -> dict[str, Any]:
         """Keyword arguments of :func:`netsim.simulate` from the ``simulate`` section (SI),
         checked: 0 < dt <= t_end, a known method, finite tolerances.
@@ -454,8 +460,9 @@ class Model:
         ``overrides``: values given on the command line (keys of the section, e.g.
         ``{"t_end": "300 ms"}``); their errors name the option (``--t-end``).  With ``net``
         (this model's network) the run itself is checked too: ``exact`` needs a linear
-        network, and the output may not exceed :data:`netsim.sizes.MAX_VALUES` values (or
-        ``max_rows`` rows, when given).
+        network, and, unless ``check_size`` is False (a fit, which sets its own output times),
+        the output may not exceed :data:`netsim.sizes.MAX_VALUES` values (or ``max_rows`` rows,
+        when given).
         """
         given = dict(overrides or {})
 
@@ -489,13 +496,13 @@ class Model:
             out["dt"] = dt
         if s.max_crush is not None:
             out["max_crush_of"] = list(s.max_crush)
-        if net is not None:
-            if max_rows is not None and max_rows < 1:
-                raise NetsimError(f"must be a number of rows >= 1, got {max_rows}", "--max-rows")
-            if s.method == "exact":
-                self._check_exact(net, where("method"))
+        if net is not None and s.method == "exact":
+            self._check_exact(net, where("method"))
+        if net is not None and check_size:
             from netsim import sizes
 
+            if max_rows is not None and max_rows < 1:
+                raise NetsimError(f"must be a number of rows >= 1, got {max_rows}", "--max-rows")
             size = sizes.estimate_output(net, t_end, out.get("dt"))
             try:
                 sizes.check_output(size, max_rows)
