@@ -279,9 +279,9 @@ def _read_text(path: Path) -> str:
     if bad:
         line = text.count("\n", 0, bad.start()) + 1
         what = (
-            "binary data (a NUL byte)"
+            "binary data or UTF-16 text without a BOM (a NUL byte)"
             if bad.group() == "\0"
-            else (f"character U+{ord(bad.group()):04X}, which YAML does not allow")
+            else f"character U+{ord(bad.group()):04X}, which YAML does not allow"
         )
         raise NetsimError(f"{what}: this is not a YAML model file", f"{source}:{line}")
     return text
@@ -302,6 +302,8 @@ def parse_yaml(text: str, source: str) -> tuple[Any, dict[tuple, int]]:
         mark = getattr(exc, "problem_mark", None)
         where = f"{source}:{mark.line + 1}" if mark else source
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        if isinstance(exc, yaml.composer.ComposerError) and exc.context:
+            problem = f"{exc.context}, {problem}"  # "expected a single document ..."
         raise NetsimError(
             f"YAML syntax error: {problem} (check indentation and quoting)", where
         ) from None
@@ -407,9 +409,11 @@ class Model:
                 )
                 x0 = None if node.x0 is None else self.quantity(node.x0, "m", "nodes", name, "x0")
                 v0 = None if node.v0 is None else self.quantity(node.v0, "m/s", "nodes", name, "v0")
-                if node.mass is not None and not mass > 0:
+                if node.mass is not None and not 0 < mass < math.inf:
                     raise NetsimError(
-                        f"mass must be > 0 kg, got {mass:g} (omit mass for a zero-mass node)"
+                        f"mass must be > 0 kg and finite, got {mass:g} (omit mass for a "
+                        "zero-mass node)",
+                        self.where("nodes", name, "mass"),
                     )
                 net.node(name, mass=mass, fixed=node.fixed, x0=x0, v0=v0)
             except NetsimError as exc:
@@ -507,7 +511,9 @@ class Model:
             try:
                 sizes.check_output(size, max_rows)
             except NetsimError as exc:
-                key = "dt" if "dt" in out and "t_end" not in given else "t_end"
+                # blame the value the user just changed on the command line, if any
+                t_end_given = where("t_end").startswith("--")
+                key = "dt" if "dt" in out and not t_end_given else "t_end"
                 raise exc.located(where(key)) from None
         return out
 
@@ -600,8 +606,9 @@ def _describe_error(err: dict[str, Any], data: dict[str, Any]) -> tuple[tuple, s
     if kind == "value_error":
         return path, str(err["ctx"]["error"])
     if kind == "literal_error" and field == "method":
-        close = difflib.get_close_matches(str(err.get("input")), METHODS, n=1)
-        hint = f"did you mean '{close[0]}'? " if close else ""
+        lower = {m.lower(): m for m in METHODS}
+        close = difflib.get_close_matches(str(err.get("input")).lower(), list(lower), n=1)
+        hint = f"did you mean '{lower[close[0]]}'? " if close else ""
         return path, f"unknown method {got} ({hint}choose from {', '.join(METHODS)})"
     if kind == "bool_type":
         return path, f"expected true or false, got {got}"
@@ -692,6 +699,7 @@ def from_dict(
             f"{', '.join(spec.nodes)})",
             model.where("simulate", "max_crush", i),
         )
+    model.run_settings()  # t_end, dt and the rest of simulate: too, for every reader of the file
     return model
 
 

@@ -1,6 +1,7 @@
 """Every kind of bad input: one line naming file, line or key path, and the fix; exit 2."""
 
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -182,3 +183,175 @@ def test_solver_failure_from_cli(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(netsim.solve, "simulate", fail)
     err = run_bad(tmp_path, capsys, GOOD)
     assert "try --method Radau" in err
+
+
+# -- the whole file is checked at the boundary: validate and simulate refuse alike ----------------
+def run_both(tmp_path, capsys, text, *extra):
+    """The one-line error of ``validate`` and of ``simulate`` on ``text`` (they must agree)."""
+    path = tmp_path / "model.yaml"
+    path.write_text(textwrap.dedent(text))
+    errors = []
+    for command in (["validate", str(path)], ["simulate", str(path), *extra]):
+        code = main(command)
+        captured = capsys.readouterr()
+        assert code == 2, (command, captured)
+        assert captured.err.count("\n") == 1, captured.err
+        assert "Traceback" not in captured.err
+        errors.append(captured.err)
+    assert errors[0] == errors[1]
+    return errors[0]
+
+
+@pytest.mark.parametrize(
+    "old, new, expected",
+    [
+        (
+            "dt: 1 ms}",
+            "dt: 1 ms, method: Euler}",
+            r"model.yaml:9 simulate.method: unknown method 'Euler' \(choose from auto, exact",
+        ),
+        ("dt: 1 ms}", "dt: 1 ms, method: lsoda}", r"did you mean 'LSODA'\?"),
+        (
+            "dt: 1 ms}",
+            "dt: 1 ms, max_crush: [car, crash]}",
+            r"model.yaml:9 simulate.max_crush.1: max_crush target 'crash' is not a node or a "
+            r"two-node element \(did you mean 'crush'\?",
+        ),
+        ("dt: 1 ms}", "dt: 1 ms, rtol: true}", r"model.yaml:9 simulate.rtol: expected a number"),
+        ("dt: 1 ms}", "dt: 1 ms, atol: .inf}", r"model.yaml:9 simulate.atol: .*finite"),
+        ("dt: 1 ms}", "dt: 1 ms, atol: -1e-9}", r"model.yaml:9 simulate.atol: .*greater than 0"),
+        ("t_end: 0.3 s", "t_end: -0.3 s", r"model.yaml:9 simulate.t_end: t_end must be a positive"),
+        ("t_end: 0.3 s", "t_end: .nan", r"model.yaml:9 simulate.t_end: t_end must be a positive"),
+        ("dt: 1 ms", "dt: 0 s", r"model.yaml:9 simulate.dt: dt must be a positive time"),
+        ("dt: 1 ms", "dt: 1 s", r"model.yaml:9 simulate.dt: dt = 1 s is longer than t_end"),
+        ("t_end: 0.3 s", "t_end: 0.3 kg", r"model.yaml:9 simulate.t_end: '0.3 kg' has units"),
+        ("dt: 1 ms}", "dt: 1 ms, metod: LSODA}", r"model.yaml:9 simulate.metod: unknown key"),
+        # booleans where numbers go, and numbers where booleans go
+        ("mass: 873 kg", "mass: true", r"model.yaml:3 nodes.car.mass: expected a number, got true"),
+        ("c: 19546 N\\*s/m", "c: yes", r"model.yaml:7 elements.damper.c: expected a number"),
+        ("fixed: true", "fixed: 1", r"model.yaml:5 nodes.pole.fixed: expected true or false"),
+        ("v0: 35 km/h", "v0: [35]", r"model.yaml:3 nodes.car.v0: expected a number, a quantity"),
+        # names become NODE.x columns: non-empty, no '.'
+        ("  car:  ", '  "":  ', r"model.yaml:3 nodes\.: name '' is not allowed"),
+        ("  joint: {}", "  joint.a: {}", r"model.yaml:4 nodes.joint.a: name 'joint.a' is not"),
+        ("  crush:  ", "  crush,2:  ", r"model.yaml:8 elements.crush,2: name 'crush,2' is not"),
+        # a network without a mass has nothing to report
+        (
+            "  car:   {mass: 873 kg, v0: 35 km/h}",
+            "  car:   {}",
+            r"model.yaml:2 nodes: the network has no mass: give at least one node a mass",
+        ),
+    ],
+)
+def test_simulate_section_and_values_refused_by_validate_and_simulate(
+    tmp_path, capsys, old, new, expected
+):
+    import re
+
+    old = old.replace("\\*", "*")
+    assert old in GOOD, old
+    text = GOOD.replace(old, new)
+    if new == "  car:   {}":
+        text = text.replace("v0: 35 km/h", "")
+    err = run_both(tmp_path, capsys, text)
+    assert re.search(expected, err), err
+
+
+ELASTOPLASTIC = """\
+name: ep
+nodes:
+  car: {mass: 873 kg, v0: 9.86 m/s}
+  pole: {fixed: true}
+elements:
+  crush: {type: elastoplastic-spring, from: car, to: pole, k: 500 kN/m, F_y: 120 kN}
+simulate: {t_end: 0.3 s, dt: 1 ms, method: exact}
+"""
+
+
+def test_exact_on_a_nonlinear_network_is_located(tmp_path, capsys):
+    err = run_both(tmp_path, capsys, ELASTOPLASTIC)
+    assert "model.yaml:7 simulate.method: method 'exact' needs a linear" in err
+    assert "'crush' (elastoplastic-spring)" in err
+    path = tmp_path / "model.yaml"
+    path.write_text(ELASTOPLASTIC.replace(", method: exact", ""))
+    assert main(["simulate", str(path), "--method", "exact"]) == 2
+    assert "netsim: error: --method: method 'exact' needs a linear" in capsys.readouterr().err
+
+
+def test_a_network_without_mass_is_refused_by_compare(tmp_path, capsys):
+    path = tmp_path / "model.yaml"
+    path.write_text(GOOD.replace("{mass: 873 kg, v0: 35 km/h}", "{}"))
+    data = Path(__file__).parents[1] / "data" / "synthetic" / "nonlinear-pole.csv"
+    assert main(["compare", str(data), str(path), "--no-fit", "--cfc", "180"]) == 2
+    err = capsys.readouterr().err
+    assert "model.yaml:2 nodes: the network has no mass" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    "option, value, expected",
+    [
+        ("--t-end", "-1", "netsim: error: --t-end: t_end must be a positive time, got -1 s"),
+        ("--rtol", "nan", "netsim: error: --rtol: "),
+        ("--atol", "0", "netsim: error: --atol: "),
+        ("--method", "Euler", "netsim: error: --method: unknown method 'Euler'"),
+        ("--max-rows", "0", "netsim: error: --max-rows: must be a number of rows >= 1"),
+    ],
+)
+def test_command_line_settings_are_checked_and_named(tmp_path, capsys, option, value, expected):
+    err = run_bad(tmp_path, capsys, GOOD, option, value)
+    assert err.startswith(expected), err
+
+
+@pytest.mark.parametrize(
+    "assignment, expected",
+    [
+        ("m=[1", "--set 'm=[1': cannot read the value: YAML syntax error"),
+        ("nodes.car.v0={a: 1", "--set 'nodes.car.v0={a: 1': cannot read the value: YAML syntax"),
+        ("nodes.car.v0=!!python/name:os.system", "YAML tag '!!python/name:os.system' is not"),
+        ("nodes.car.mass=true", "--set nodes.car.mass: expected a number, got true"),
+        ("simulate.method=Euler", "--set simulate.method: unknown method 'Euler'"),
+    ],
+)
+def test_bad_set_values_are_one_line(tmp_path, capsys, assignment, expected):
+    err = run_bad(tmp_path, capsys, GOOD, "--set", assignment)
+    assert expected in err, err
+
+
+# -- the output size is known before the run -----------------------------------------------------
+MAXWELL = Path(__file__).parents[1] / "models" / "maxwell.yaml"
+
+
+@pytest.mark.parametrize(
+    "assignment, rows",
+    [
+        ("simulate.dt=1 ns", "300,000,001 rows"),
+        ("simulate.dt=1e-15 s", "300,000,000,000,001 rows"),
+        ("simulate.t_end=1000 s", "10,000,001 rows"),
+    ],
+)
+def test_exploding_output_is_refused_before_the_run(tmp_path, capsys, assignment, rows):
+    import time
+
+    text = MAXWELL.read_text()
+    start = time.perf_counter()
+    err = run_bad(tmp_path, capsys, text, "--set", assignment)
+    assert time.perf_counter() - start < 2.0
+    key = assignment.split("=")[0]
+    assert f"--set {key}: the output would have {rows} x 11 columns" in err, err
+    assert "above netsim's limit of 10,000,000 values" in err and "--max-rows" in err
+
+
+def test_max_rows_lifts_the_limit_and_sets_its_own(tmp_path, capsys, monkeypatch):
+    from netsim import sizes
+
+    path = tmp_path / "model.yaml"
+    path.write_text(GOOD)  # 301 rows x 11 columns: t, x v a of 2 free nodes, f d of 2 elements
+    monkeypatch.setattr(sizes, "MAX_VALUES", 1000)
+    assert main(["simulate", str(path)]) == 2
+    assert "model.yaml:9 simulate.dt: the output would have 301 rows x 11 columns" in (
+        capsys.readouterr().err
+    )
+    assert main(["simulate", str(path), "--max-rows", "301"]) == 0
+    capsys.readouterr()
+    assert main(["simulate", str(path), "--max-rows", "300"]) == 2
+    assert "above the 300 rows allowed by --max-rows" in capsys.readouterr().err

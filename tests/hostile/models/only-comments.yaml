@@ -1,0 +1,10 @@
+# nothing here
+# nothing here
+# nothing here
+# nothing here
+# nothing here
+# nothing here
+# nothing here
+# nothing here
+# nothing here
+# nothing here

@@ -1,0 +1,148 @@
+"""Quantity strings (a strict grammar before pint) and the output-size estimate."""
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+import netsim
+from netsim import sizes, units
+from netsim.errors import NetsimError
+
+
+@pytest.mark.parametrize(
+    "text, unit, expected",
+    [
+        ("35 km/h", "m/s", 35 / 3.6),
+        ("873 kg", "kg", 873.0),
+        ("19.5 kN*s/m", "N*s/m", 19500.0),
+        ("19.5 kN s/m", "N*s/m", 19500.0),
+        ("19.5 kN·s/m", "N*s/m", 19500.0),
+        ("80 ms", "s", 0.08),
+        ("9.81 m/s^2", "m/s^2", 9.81),
+        ("9.81 m/s**2", "m/s^2", 9.81),
+        ("2 N/(m*s)", "kg/s^3", 2.0),
+        ("3 1/s", "1/s", 3.0),
+        ("4 m^-1", "1/m", 4.0),
+        ("5 µm", "m", 5e-6),
+        ("-3.5e-2 m", "m", -0.035),
+        (".5 t", "kg", 500.0),
+        ("10kg", "kg", 10.0),
+        ("1e5", "N/m", 1e5),
+        (2, "m", 2.0),
+    ],
+)
+def test_quantities_within_the_grammar(text, unit, expected):
+    assert units.to_si(text, unit) == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "10**10**10 kg",  # pint would evaluate the power tower for ever
+        "10 kg**10**10",
+        "2 kg^10",  # powers are small integers
+        "1 " + "kg*" * 33_000 + "kg",  # a 100,000-character unit
+        "1" + "0" * 100_000 + " kg",
+        "1e5000 kg",
+        "3 kg + 5 kg",
+        "kg",
+        "1 __import__('os')",
+        "1 ((((kg))))",
+        "1 (kg",
+        "1 kg/",
+        "1 2 kg",
+        "nan kg",
+    ],
+)
+def test_quantities_outside_the_grammar_are_refused_fast(text):
+    start = time.perf_counter()
+    with pytest.raises(NetsimError, match="quantity") as err:
+        units.to_si(text, "kg")
+    assert time.perf_counter() - start < 0.1
+    assert len(str(err.value)) < 250  # the value is shortened in the message
+
+
+def test_unit_errors_name_the_dimension_and_offset_units():
+    with pytest.raises(NetsimError, match=r"'5 kg' has units of kg .*expected N/m"):
+        units.to_si("5 kg", "N/m")
+    with pytest.raises(NetsimError, match="unknown unit 'kilogramz'"):
+        units.to_si("5 kilogramz", "kg")
+    with pytest.raises(NetsimError, match="offset"):
+        units.to_si("5 degC", "K")
+
+
+def test_units_are_parsed_once(monkeypatch):
+    units._factor.cache_clear()
+    ureg = units.registry()
+    calls = []
+    real = ureg.parse_units
+
+    def counting(text, *a, **k):
+        calls.append(text)
+        return real(text, *a, **k)
+
+    monkeypatch.setattr(ureg, "parse_units", counting)
+    for i in range(50):
+        assert units.to_si(f"{i} kN*s/m", "N*s/m") == pytest.approx(1000.0 * i)
+    assert calls.count("kN*s/m") == 1
+
+
+# -- output size -------------------------------------------------------------------------------
+def _network():
+    return (
+        netsim.Network("q")
+        .mass("car", 250, v0=1)
+        .node("joint")
+        .fixed("wall")
+        .damper("c", "car", "joint", c=4e3)
+        .spring("k", "joint", "wall", k=16e3)
+        .force("push", "car", F=10.0)
+    )
+
+
+@pytest.mark.parametrize("dt, t_end", [(1e-3, 0.3), (7e-4, 0.3), (0.05, 0.3), (0.3, 0.3)])
+def test_estimated_rows_and_columns_are_what_a_run_writes(dt, t_end):
+    net = _network()
+    res = netsim.simulate(net, t_end, dt=dt, method="LSODA")
+    size = sizes.estimate_output(net, t_end, dt)
+    assert size.known
+    assert size.rows == len(res.t)
+    assert size.columns == len(res.names)
+    assert size.values == len(res.t) * (len(res.names) + len(res.energy))
+    ode = netsim.reduce(netsim.assemble(net))
+    assert sizes.estimate_output(ode, t_end, dt) == size
+    assert sizes.estimate_output(net, t_end, t_eval=[0, 0.1, 0.2]).rows == 3
+
+
+def test_solver_steps_are_estimated_from_the_fastest_time_scale():
+    net = _network()
+    # car: sqrt(m/k) has no spring at the car; m/c = 250/4e3; joint: c/k = 4e3/16e3
+    assert sizes.fastest_time_scale(net) == pytest.approx(min(250 / 4e3, 4e3 / 16e3))
+    ode = netsim.reduce(netsim.assemble(net))
+    assert sizes.fastest_time_scale(ode) == pytest.approx(sizes.fastest_time_scale(net))
+    spring = netsim.Network().mass("m", 2.0, v0=1).fixed("g").spring("k", "m", "g", k=800.0)
+    tau = math.sqrt(2.0 / 800.0)
+    assert sizes.fastest_time_scale(spring) == pytest.approx(tau)
+    est = sizes.estimate_output(spring, 100 * tau)
+    assert not est.known
+    for method in ("LSODA", "BDF", "Radau", "RK45", "DOP853"):
+        steps = len(netsim.simulate(spring, 100 * tau, method=method).t)
+        assert steps <= est.rows, method  # conservative for the time-steppers
+
+
+def test_the_limit_and_max_rows():
+    small = sizes.OutputSize(1000, 11)
+    sizes.check_output(small)
+    big = sizes.OutputSize(10**6, 11)
+    with pytest.raises(NetsimError, match=r"1,000,000 rows x 11 columns = 16,000,000 values, "):
+        sizes.check_output(big)
+    sizes.check_output(big, max_rows=10**6)
+    with pytest.raises(NetsimError, match="above the 999,999 rows allowed by --max-rows"):
+        sizes.check_output(big, max_rows=999_999)
+    with pytest.raises(NetsimError, match="give dt"):
+        sizes.check_output(sizes.OutputSize(10**7, 11, known=False))
+    # no float overflow for absurd steps
+    assert sizes.estimate_output(_network(), 1e300, 5e-324).rows == 10**18
+    assert np.isfinite(sizes.estimate_output(_network(), 0.3, 1e-15).bytes)
