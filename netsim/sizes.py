@@ -7,7 +7,8 @@ source_work, balance).  Each value is a float64 of 8 bytes in memory (about 20 c
 CSV).  Rows:
 
 * with ``t_eval``: ``len(t_eval)``;
-* with ``dt`` [s]: ``round(t_end / dt) + 1``, exactly what :func:`netsim.simulate` produces;
+* with ``dt`` [s]: ``floor(t_end / dt) + 1``, plus one for ``t_end`` itself when ``dt`` does not
+  divide it: exactly what :func:`netsim.simulate` produces;
 * with neither, one row per solver step, which no one knows before the run.  The estimate is
   then ``ROWS_PER_TIME_SCALE`` rows per fastest time scale of the network (``sqrt(m/k)``,
   ``m/c`` at a mass, ``c/k`` at a zero-mass node, from the elements' stiffnesses [N/m] and
@@ -158,6 +159,16 @@ def _count(ratio: float) -> int:
     return int(math.floor(ratio + 0.5)) + 1
 
 
+def _grid_rows(t_end: float, dt: float) -> int:
+    """Rows of :func:`netsim.solve.output_times`: 0, dt, 2 dt, ... and t_end itself when dt
+    does not divide it (a shorter last step)."""
+    ratio = t_end / dt
+    if ratio > 1e9:  # far beyond any limit: the count need not be exact to the row
+        return _count(ratio)
+    n = math.floor(ratio * (1 + 1e-12))
+    return n + 1 + (1 if t_end - n * dt > 1e-9 * dt else 0)
+
+
 def estimate_output(
     model: Any,
     t_end: float,
@@ -173,7 +184,7 @@ def estimate_output(
     if t_eval is not None:
         return OutputSize(len(t_eval), columns)
     if dt is not None:
-        return OutputSize(_count(t_end / dt), columns)
+        return OutputSize(_grid_rows(t_end, dt), columns)
     if solver_rows is not None:
         return OutputSize(int(solver_rows), columns)
     tau = fastest_time_scale(model)

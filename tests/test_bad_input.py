@@ -73,8 +73,8 @@ def test_good_model_runs(tmp_path, capsys):
         ),
         ("v0: 35 km/h", "v0: 35 km", r"model.yaml:3 nodes.car.v0: '35 km' has units"),
         # zero or negative values where meaningless
-        ("mass: 873 kg", "mass: -873 kg", r"model.yaml:3 nodes.car: mass must be > 0 kg"),
-        ("mass: 873 kg", "mass: 0 kg", r"model.yaml:3 nodes.car: mass must be > 0 kg"),
+        ("mass: 873 kg", "mass: -873 kg", r"model.yaml:3 nodes.car.mass: mass must be > 0 kg"),
+        ("mass: 873 kg", "mass: 0 kg", r"model.yaml:3 nodes.car.mass: mass must be > 0 kg"),
         ("k: 578171 N/m", "k: 0 N/m", r"model.yaml:8 elements.crush.k: k must be > 0"),
         ("c: 19546 N*s/m", "c: -5 N*s/m", r"model.yaml:7 elements.damper.c: c must be > 0"),
         # an element naming an undeclared node
