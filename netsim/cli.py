@@ -168,7 +168,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
     model = spec.load(args.model)
     net = model.network()
-    model.run_settings(net=net)
+    model.run_settings(net=net, max_rows=args.max_rows)
     ode = reduce(assemble(net))
     r, names = ode.roles, ode.dae.node_names
     roles = ", ".join(
@@ -453,6 +453,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     v = sub.add_parser("validate", help="check a model file without running it")
     v.add_argument("model")
+    v.add_argument("--max-rows", type=int, metavar="N", help="as for simulate")
     v.set_defaults(func=cmd_validate)
 
     sc = sub.add_parser("schema", help="print the model file JSON Schema")

@@ -355,3 +355,14 @@ def test_max_rows_lifts_the_limit_and_sets_its_own(tmp_path, capsys, monkeypatch
     capsys.readouterr()
     assert main(["simulate", str(path), "--max-rows", "300"]) == 2
     assert "above the 300 rows allowed by --max-rows" in capsys.readouterr().err
+
+
+def test_validate_takes_max_rows_too(tmp_path, capsys, monkeypatch):
+    from netsim import sizes
+
+    path = tmp_path / "model.yaml"
+    path.write_text(GOOD)
+    monkeypatch.setattr(sizes, "MAX_VALUES", 1000)
+    assert main(["validate", str(path)]) == 2
+    assert "allow it with --max-rows 301" in capsys.readouterr().err
+    assert main(["validate", str(path), "--max-rows", "301"]) == 0

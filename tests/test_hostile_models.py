@@ -208,3 +208,29 @@ def test_special_paths(path, expected, tmp_path, capsys):
     if path == "FOLDER":
         target.mkdir()
     check_refused(Path(target or path), expected, tmp_path, capsys)
+
+
+def test_a_large_valid_model_file_is_read_in_one_fast_pass(tmp_path):
+    """5,000 masses in a chain: one YAML pass (libyaml where present) and units parsed once
+    each (the two pure-Python passes and a pint parse per value took 9 s here)."""
+    from netsim import spec
+
+    n = 5000
+    lines = ["name: chain", "nodes:", "  wall: {fixed: true}"]
+    lines += [f"  m{i}: {{mass: 1 kg, v0: 1 m/s}}" for i in range(n)]
+    lines += ["elements:"]
+    lines += [
+        f"  k{i}: {{type: spring, from: m{i}, to: {'wall' if i == 0 else f'm{i - 1}'}, "
+        "k: 100 kN/m}"
+        for i in range(n)
+    ]
+    lines += ["simulate: {t_end: 10 ms, dt: 1 ms}"]
+    path = tmp_path / "chain.yaml"
+    path.write_text("\n".join(lines) + "\n")
+    start = time.perf_counter()
+    model = spec.load(path)
+    net = model.network()
+    elapsed = time.perf_counter() - start
+    assert len(net.nodes) == n + 1 and net.elements[f"k{n - 1}"].params["k"] == 1e5
+    assert model.where("elements", f"k{n - 1}", "k") == f"{path}:{2 * n + 4} elements.k{n - 1}.k"
+    assert elapsed < 3.0, elapsed
