@@ -14,8 +14,16 @@ A model file::
       crush:  {type: spring, from: joint, to: pole, k: 578171 N/m}
     simulate: {t_end: 0.3 s, dt: 0.1 ms}
 
-Quantities are SI numbers, strings with units (converted by pint and checked for dimension)
-or names from ``parameters``.  The element schema is generated from the element registry, so
+Quantities are SI numbers, strings with units (read by the strict grammar of
+:mod:`netsim.units`, converted by pint and checked for dimension) or names from ``parameters``.
+Names of nodes and elements start with a letter or ``_`` and hold letters, digits, ``_`` and
+``-``: they become the ``NODE.x`` columns of the results.
+
+A model file is read once (libyaml where present), with the line of every key kept for the
+messages.  It is UTF-8 text of at most ``MAX_MODEL_BYTES``, one YAML document of plain data:
+mappings with name keys, lists, text, numbers, booleans and null, nested at most ``MAX_DEPTH``
+deep.  Aliases, tags other than the plain ones and complex keys are refused, each with one line
+that names the file and the line.  The element schema is generated from the element registry, so
 every element type (built-in or from an entry point) documents its ports, parameters, units and
 defaults in ``netsim schema`` without a second description anywhere.
 """
@@ -65,7 +73,7 @@ Quantity = Annotated[
     BeforeValidator(_no_bool),
     Field(description="an SI number, a quantity string such as '35 km/h', or a parameter name"),
 ]
-Tolerance = Annotated[float, BeforeValidator(_no_bool), Field(gt=0, allow_inf_nan=False)]
+Tolerance = Annotated[float, Field(gt=0, allow_inf_nan=False), BeforeValidator(_no_bool)]
 
 
 class NodeSpec(BaseModel):
@@ -217,33 +225,41 @@ class _PlainComposer(yaml.composer.Composer):
             self._depth -= 1
 
 
-try:  # libyaml scans and parses in C; the composing above stays in Python, to keep its limits
-    from yaml.cyaml import CParser as _FastParser
+class _PythonLoader(
+    yaml.reader.Reader,
+    yaml.scanner.Scanner,
+    yaml.parser.Parser,
+    _PlainComposer,
+    SafeConstructor,
+    Resolver,
+):
+    """PyYAML's pure-Python scanner and parser under the limited composer."""
 
-    class _Loader(_PlainComposer, _FastParser, SafeConstructor, Resolver):
+    def __init__(self, text: str) -> None:
+        yaml.reader.Reader.__init__(self, text)
+        yaml.scanner.Scanner.__init__(self)
+        yaml.parser.Parser.__init__(self)
+        _PlainComposer.__init__(self)
+        SafeConstructor.__init__(self)
+        Resolver.__init__(self)
+
+
+_Loader: type = _PythonLoader
+try:  # libyaml scans and parses in C (10x faster); the composing stays in Python, with its limits
+    from yaml.cyaml import CParser as _CParser
+
+    class _CLoader(_PlainComposer, _CParser, SafeConstructor, Resolver):
+        """libyaml's scanner and parser under the limited composer."""
+
         def __init__(self, text: str) -> None:
-            _FastParser.__init__(self, text)
+            _CParser.__init__(self, text)
             _PlainComposer.__init__(self)
             SafeConstructor.__init__(self)
             Resolver.__init__(self)
 
-except ImportError:  # PyYAML without libyaml
-
-    class _Loader(  # type: ignore[no-redef]
-        yaml.reader.Reader,
-        yaml.scanner.Scanner,
-        yaml.parser.Parser,
-        _PlainComposer,
-        SafeConstructor,
-        Resolver,
-    ):
-        def __init__(self, text: str) -> None:
-            yaml.reader.Reader.__init__(self, text)
-            yaml.scanner.Scanner.__init__(self)
-            yaml.parser.Parser.__init__(self)
-            _PlainComposer.__init__(self)
-            SafeConstructor.__init__(self)
-            Resolver.__init__(self)
+    _Loader = _CLoader
+except ImportError:  # PyYAML built without libyaml
+    pass
 
 
 def _read_text(path: Path) -> str:

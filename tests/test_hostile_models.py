@@ -213,8 +213,11 @@ def test_special_paths(path, expected, tmp_path, capsys):
 def test_a_large_valid_model_file_is_read_in_one_fast_pass(tmp_path):
     """5,000 masses in a chain: one YAML pass (libyaml where present) and units parsed once
     each (the two pure-Python passes and a pint parse per value took 9 s here)."""
+    import yaml
+
     from netsim import spec
 
+    assert spec._Loader.__name__ == ("_CLoader" if yaml.__with_libyaml__ else "_PythonLoader")
     n = 5000
     lines = ["name: chain", "nodes:", "  wall: {fixed: true}"]
     lines += [f"  m{i}: {{mass: 1 kg, v0: 1 m/s}}" for i in range(n)]
@@ -234,3 +237,22 @@ def test_a_large_valid_model_file_is_read_in_one_fast_pass(tmp_path):
     assert len(net.nodes) == n + 1 and net.elements[f"k{n - 1}"].params["k"] == 1e5
     assert model.where("elements", f"k{n - 1}", "k") == f"{path}:{2 * n + 4} elements.k{n - 1}.k"
     assert elapsed < 3.0, elapsed
+
+
+@pytest.mark.parametrize(
+    "name",
+    ["deep-nesting.yaml", "self-alias.yaml", "tag-python-name.yaml", "complex-key.yaml"]
+    + ["multi-document.yaml", "tag-float.yaml", "duplicate-key.yaml"],
+)
+def test_the_pure_python_parser_refuses_alike(name, monkeypatch):
+    """Without libyaml the same limits hold, with the same messages."""
+    from netsim import spec
+
+    path = CORPUS / name
+    with pytest.raises(spec.NetsimError) as fast:
+        spec.load(path)
+    monkeypatch.setattr(spec, "_Loader", spec._PythonLoader)
+    with pytest.raises(spec.NetsimError) as slow:
+        spec.load(path)
+    assert str(slow.value) == str(fast.value)
+    assert spec.load(CORPUS / "good-utf8-bom.yaml").spec.name == "maxwell-pole"
