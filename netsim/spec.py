@@ -523,7 +523,9 @@ class Model:
 
             if max_rows is not None and max_rows < 1:
                 raise NetsimError(f"must be a number of rows >= 1, got {max_rows}", "--max-rows")
-            size = sizes.estimate_output(net, t_end, out.get("dt"))
+            size = sizes.estimate_output(
+                net, t_end, out.get("dt"), solver_rows=self._exact_rows(net, s.method, out)
+            )
             try:
                 sizes.check_output(size, max_rows)
             except NetsimError as exc:
@@ -532,6 +534,21 @@ class Model:
                 key = "dt" if "dt" in out and not t_end_given else "t_end"
                 raise exc.located(where(key)) from None
         return out
+
+    @staticmethod
+    def _exact_rows(net: Network, method: str, settings: dict[str, Any]) -> int | None:
+        """Rows of a run without dt on the exact path (its fixed output grid), else None."""
+        if "dt" in settings or method not in ("auto", "exact"):
+            return None
+        from netsim.assemble import assemble
+        from netsim.linear import MIN_STEPS, is_lti
+        from netsim.reduce import reduce
+        from netsim.solve import AUTO_EXACT_LIMIT
+
+        ode = reduce(assemble(net))
+        if is_lti(ode) and (method == "exact" or ode.n_motion <= AUTO_EXACT_LIMIT):
+            return MIN_STEPS + 1  # netsim.solve._run_exact: linspace(0, t_end, MIN_STEPS + 1)
+        return None
 
     @staticmethod
     def _check_exact(net: Network, where: str) -> None:

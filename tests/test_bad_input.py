@@ -366,3 +366,29 @@ def test_validate_takes_max_rows_too(tmp_path, capsys, monkeypatch):
     assert main(["validate", str(path)]) == 2
     assert "allow it with --max-rows 301" in capsys.readouterr().err
     assert main(["validate", str(path), "--max-rows", "301"]) == 0
+
+
+STIFF_NO_DT = """\
+name: stiff
+nodes:
+  car:  {mass: 873 kg, v0: 10 m/s}
+  tiny: {mass: 1 g}
+  pole: {fixed: true}
+elements:
+  crush: {type: spring, from: car, to: pole, k: 1e6 N/m}
+  a:     {type: spring, from: car, to: tiny, k: 1e6 N/m}
+  b:     {type: spring, from: tiny, to: pole, k: 1e6 N/m}
+simulate: {t_end: 100 s}
+"""
+
+
+def test_without_dt_the_solver_steps_are_estimated(tmp_path, capsys):
+    """The exact path's grid is known (it runs); a time-stepper's steps are estimated from the
+    fastest time scale, sqrt(1 g / 2e6 N/m) = 22 us, and over 100 s that asks for dt."""
+    path = tmp_path / "model.yaml"
+    path.write_text(STIFF_NO_DT)
+    assert main(["validate", str(path)]) == 0
+    assert main(["simulate", str(path), "--method", "LSODA"]) == 2
+    err = capsys.readouterr().err
+    assert "model.yaml:10 simulate.t_end: the output would have about 447,213,596 rows" in err
+    assert "give dt (the output then has t_end/dt + 1 rows)" in err
