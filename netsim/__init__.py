@@ -8,9 +8,10 @@ Conventions: SI units; one axis with +x toward the obstacle; a two-node element'
 """
 
 from netsim import closed_forms
+from netsim._version import __version__
 from netsim.assemble import DAE, assemble
 from netsim.elements import Element, Parameter, TwoNodeElement, element_types, register
-from netsim.errors import NetsimError, ReductionError, SolverError
+from netsim.errors import NetsimError, NetsimWarning, ReductionError, SolverError
 from netsim.network import Network, Node
 from netsim.reduce import ReducedODE, reduce
 from netsim.results import Results
@@ -20,6 +21,7 @@ __all__ = [
     "DAE",
     "Element",
     "Event",
+    "NetsimWarning",
     "NetsimError",
     "Network",
     "Node",
@@ -29,6 +31,7 @@ __all__ = [
     "Results",
     "SolverError",
     "TwoNodeElement",
+    "__version__",
     "assemble",
     "closed_forms",
     "element_types",

@@ -6,36 +6,131 @@ import argparse
 import json
 import math
 import os
+import signal
+import stat
 import sys
 import tempfile
+import threading
+import warnings
 from collections.abc import Callable
 from pathlib import Path
+from typing import NoReturn
 
-from netsim.errors import NetsimError
+from netsim.errors import NetsimError, NetsimWarning
 
 EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports a process stopped by Ctrl-C
+EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, what `set -o pipefail` sees from `yes | head -1`
+RESULT_SUFFIXES = (".csv", ".json")
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 
 
-def _check_output(path: str | None, force: bool) -> None:
-    if path and Path(path).exists() and not force:
-        raise NetsimError(f"'{path}' exists; pass --force to overwrite it, or choose another name")
+def _or(choices: tuple[str, ...]) -> str:
+    return ", ".join(choices[:-1]) + " or " + choices[-1] if len(choices) > 1 else choices[0]
+
+
+def _check_output(
+    path: str | None, force: bool, suffixes: tuple[str, ...] | None = None, option: str = ""
+) -> None:
+    """Refuse, before any work is done, an output that cannot be written or must not be.
+
+    ``suffixes``: the file types the output may have (lower case, with the dot); ``option``:
+    the command-line option that names it, for the message.  Regular files are replaced (with
+    ``force``); character devices such as ``/dev/null`` are written in place; folders, FIFOs,
+    sockets and block devices are refused.
+    """
+    if not path:
+        return
+    label = f"{option} '{path}'" if option else f"'{path}'"
+    p = Path(path)
+    if suffixes is not None and p.suffix.lower() not in suffixes:
+        raise NetsimError(f"{label}: write {_or(suffixes)}")
+    try:
+        st = os.stat(p)  # follows a symlink: its target is what gets written
+    except FileNotFoundError:
+        st = None
+    except OSError as exc:
+        raise NetsimError(f"cannot write {label}: {exc.strerror}") from None
+    if st is not None:
+        if stat.S_ISDIR(st.st_mode):
+            raise NetsimError(f"{label} is a folder; give a file name (e.g. inside it)")
+        if not force:
+            raise NetsimError(
+                f"'{path}' exists; pass --force to overwrite it, or choose another name"
+            )
+        if stat.S_ISCHR(st.st_mode):
+            if not os.access(p, os.W_OK):
+                raise NetsimError(f"cannot write {label}: no permission to write the device")
+            return
+        if not stat.S_ISREG(st.st_mode):
+            raise NetsimError(
+                f"{label} is a {_file_kind(st.st_mode)}; netsim replaces only regular files "
+                "(or writes a character device such as /dev/null): choose another name"
+            )
+        folder = Path(os.path.realpath(p)).parent
+    else:
+        folder = p.parent
+    if not folder.is_dir():
+        raise NetsimError(f"cannot write {label}: folder '{folder}' does not exist")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise NetsimError(f"cannot write {label}: no permission to write in folder '{folder}'")
+
+
+def _file_kind(mode: int) -> str:
+    if stat.S_ISFIFO(mode):
+        return "FIFO (named pipe)"
+    if stat.S_ISSOCK(mode):
+        return "socket"
+    if stat.S_ISBLK(mode):
+        return "block device"
+    return "special file"
 
 
 def _write_atomic(path: str, write: Callable[[str], None]) -> None:
-    """Write through a temporary file so a failed run never leaves a half-written output."""
-    target = Path(path)
+    """Write through a temporary file so a failed run never leaves a half-written output.
+
+    ``write(name)`` writes the whole output to the file ``name``.  A regular file that is
+    replaced keeps its permission bits; a character device (``/dev/null``) is written in place,
+    as there is nothing to replace; any other special file is refused.  An OS error (disk full,
+    read-only folder) becomes a one-line NetsimError, and no temporary file is left behind.
+    """
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        st = None
+    except OSError as exc:
+        raise NetsimError(f"cannot write '{path}': {exc.strerror}") from None
+    if st is not None and stat.S_ISCHR(st.st_mode):
+        try:
+            write(path)
+        except OSError as exc:
+            raise NetsimError(f"cannot write '{path}': {exc.strerror or exc}") from None
+        return
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        raise NetsimError(f"'{path}' is a {_file_kind(st.st_mode)}; netsim replaces only files")
+    target = Path(os.path.realpath(path))  # through a symlink: replace the file it points to
     if not target.parent.exists():
         raise NetsimError(f"cannot write '{path}': folder '{target.parent}' does not exist")
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=target.suffix)
-    os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 would make the output private
+    if st is not None:
+        mode = stat.S_IMODE(st.st_mode)
+    else:
+        umask = os.umask(0)
+        os.umask(umask)
+        mode = 0o666 & ~umask  # mkstemp's 0600 would make a new output private
+    tmp = None
     try:
+        fd, tmp = tempfile.mkstemp(
+            dir=target.parent, prefix=f".{target.name}.", suffix=target.suffix
+        )
+        os.close(fd)
+        os.chmod(tmp, mode)
         write(tmp)
         os.replace(tmp, target)
+        tmp = None
+    except OSError as exc:
+        raise NetsimError(f"cannot write '{path}': {exc.strerror or exc}") from None
     finally:
-        if os.path.exists(tmp):
+        if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
 
 
@@ -60,10 +155,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from netsim import spec
     from netsim.solve import simulate
 
-    for out in (args.out, args.plot):
-        _check_output(out, args.force)
-    if args.out and Path(args.out).suffix.lower() not in (".csv", ".json"):
-        raise NetsimError(f"--out '{args.out}': write .csv or .json")
+    _check_output(args.out, args.force, RESULT_SUFFIXES, "--out")
+    _check_output(args.plot, args.force, FIGURE_SUFFIXES, "--plot")
     model = spec.load(args.model)
     if args.set:
         model = model.with_overrides(args.set)
@@ -182,7 +275,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from netsim.plot import plot_columns, read_csv
 
     out = args.out or str(Path(args.results).with_suffix(".png"))
-    _check_output(out, args.force)
+    _check_output(out, args.force, FIGURE_SUFFIXES, "--out")
     data = read_csv(args.results)
     cols = [c.strip() for c in args.y.split(",") if c.strip()]
     _write_atomic(out, lambda p: plot_columns(data, cols, p, source=args.results))
@@ -191,6 +284,22 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 # -- pulse -----------------------------------------------------------------------------------------
+def _cfc_class(text: str) -> int:
+    """``--cfc``: one of the standards' channel frequency classes, nothing else."""
+    from netsim.pulse.filters import CLASSES
+
+    try:
+        cfc = int(text)
+    except ValueError:
+        cfc = None
+    if cfc not in CLASSES:
+        raise argparse.ArgumentTypeError(
+            f"CFC {text} is not a channel class of SAE J211 / ISO 6487: choose "
+            f"{_or(tuple(map(str, CLASSES)))} (for another corner frequency use --butter ORDER,HZ)"
+        )
+    return cfc
+
+
 def add_data_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--time-col", help="CSV: name of the time column (default: first)")
     p.add_argument("--accel-col", help="CSV: name of the acceleration column (default: second)")
@@ -208,7 +317,9 @@ def add_data_options(p: argparse.ArgumentParser) -> None:
         "else estimated from the pulse)",
     )
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--cfc", type=int, help="SAE J211 channel class: 60, 180, 600, 1000")
+    g.add_argument(
+        "--cfc", type=_cfc_class, help="SAE J211 / ISO 6487 channel class: 60, 180, 600, 1000"
+    )
     g.add_argument("--butter", help="zero-phase Butterworth ORDER,HZ, e.g. 3,300 (the paper's)")
     p.add_argument(
         "--standard",
@@ -254,8 +365,8 @@ def load_analysis(args: argparse.Namespace):
 
 
 def cmd_pulse(args: argparse.Namespace) -> int:
-    for out in (args.out, args.plot):
-        _check_output(out, args.force)
+    _check_output(args.out, args.force, (".csv",), "--out")
+    _check_output(args.plot, args.force, FIGURE_SUFFIXES, "--plot")
     pulse, res = load_analysis(args)
     figures = res.figures()
     if args.json:
@@ -407,8 +518,19 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 # -- entry point ----------------------------------------------------------------------------------
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse with its usage errors on one line, like every other netsim error."""
+
+    def error(self, message: str) -> NoReturn:
+        text = " ".join(message.split())
+        self.exit(EXIT_USAGE, f"netsim: error: {text} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="netsim", description=__doc__)
+    from netsim import __version__
+
+    p = ArgumentParser(prog="netsim", description=__doc__)
+    p.add_argument("--version", action="version", version=f"netsim {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 
     s = sub.add_parser("simulate", help="run a model file")
@@ -490,17 +612,77 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+def _say(text: str) -> None:
+    """One line on stderr; a stderr that is gone (a cut ``2>&1 | head``) is not an error."""
     try:
-        return args.func(args)
+        print(" ".join(text.splitlines()), file=sys.stderr)
+    except (BrokenPipeError, ValueError):
+        pass
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    # one line, without the source location and code line Python shows by default
+    prefix = "" if issubclass(category, NetsimWarning) else f"{category.__name__}: "
+    _say(f"netsim: warning: {prefix}{message}")
+
+
+def _on_sigterm(signum: int, frame) -> None:
+    # SIGTERM stops a run as Ctrl-C does, so the same cleanup runs (no temporary file left)
+    raise KeyboardInterrupt
+
+
+def _silence_stdout() -> None:
+    """After a cut pipe: point stdout at /dev/null so the interpreter's last flush is quiet."""
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # not a real file (in-process capture)
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, fd)
+    os.close(devnull)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; return the exit status.
+
+    0 success; 1 a result that departs (``check``); 2 bad input or an output that cannot be
+    written, one line on stderr; 130 interrupted (Ctrl-C or SIGTERM); 141 stdout was closed
+    early (``netsim elements | head -1``), quietly, as Unix tools stopped by SIGPIPE.
+    """
+    main_thread = threading.current_thread() is threading.main_thread()
+    old_term = signal.signal(signal.SIGTERM, _on_sigterm) if main_thread else None
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", NetsimWarning)
+            warnings.showwarning = _show_warning
+            return _run(argv)
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, old_term)
+
+
+def _run(argv: list[str] | None) -> int:
+    try:
+        try:
+            args = build_parser().parse_args(argv)
+        except SystemExit as exc:  # --help, --version or a usage error, already printed
+            return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
+        code = args.func(args)
+        sys.stdout.flush()  # a cut pipe shows here, not as a traceback at interpreter exit
+        return code
     except NetsimError as exc:
-        print(f"netsim: error: {exc}", file=sys.stderr)
+        _say(f"netsim: error: {exc}")
         return EXIT_USAGE
     except KeyboardInterrupt:
-        print("netsim: interrupted", file=sys.stderr)
-        return 130
+        _say("netsim: interrupted")
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
+    except OSError as exc:  # the environment, not netsim: say it in one line
+        where = f"{exc.filename}: " if exc.filename else ""
+        _say(f"netsim: error: {where}{exc.strerror or exc}")
+        return EXIT_USAGE
 
 
 if __name__ == "__main__":

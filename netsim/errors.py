@@ -1,6 +1,8 @@
-"""User-facing errors: one line that names the place, the rule and the fix."""
+"""User-facing errors and warnings: one line that names the place, the rule and the fix."""
 
 from __future__ import annotations
+
+import warnings
 
 
 class NetsimError(Exception):
@@ -12,8 +14,17 @@ class NetsimError(Exception):
         super().__init__(f"{where}: {message}" if where else message)
 
     def located(self, where: str) -> NetsimError:
-        """The same error with a place prefixed (a file, a file:line, a key path)."""
-        return NetsimError(self.message, f"{where} {self.where}" if self.where else where)
+        """The same error with a place prefixed (a file, a file:line, a key path).
+
+        A copy of the same class, so callers can still catch the subclass and read its
+        attributes (e.g. :attr:`ReductionError.nodes`).
+        """
+        # not copy.copy: it would call __init__ again, whose signature subclasses may change
+        new = type(self).__new__(type(self))
+        new.__dict__.update(self.__dict__)
+        new.where = f"{where} {self.where}" if self.where else where
+        new.args = (f"{new.where}: {new.message}",)
+        return new
 
 
 class ReductionError(NetsimError):
@@ -26,3 +37,12 @@ class ReductionError(NetsimError):
 
 class SolverError(NetsimError):
     """The integration failed or produced non-finite values."""
+
+
+class NetsimWarning(UserWarning):
+    """Something the user should check, though netsim could go on (the CLI prints one line)."""
+
+
+def warn(message: str) -> None:
+    """Issue a :class:`NetsimWarning`; ``netsim`` prints it as ``netsim: warning: message``."""
+    warnings.warn(message, NetsimWarning, stacklevel=2)

@@ -6,6 +6,7 @@ Units are SI throughout (kg, m, m/s, N, N/m, N s/m); the unit-aware front end is
 
 from __future__ import annotations
 
+import difflib
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -14,9 +15,30 @@ import numpy as np
 from netsim.elements import element_type
 from netsim.elements.base import Element
 from netsim.errors import NetsimError
+from netsim.units import to_si
 
 if TYPE_CHECKING:
     import networkx as nx
+
+Quantity = float | str  # an SI number, or a string with a unit such as "35 km/h"
+
+
+def _si(value: Any, unit: str, node: str, what: str) -> float:
+    """A node value in SI: numbers pass as they are, strings are converted with their unit."""
+    if isinstance(value, str):
+        try:
+            return to_si(value, unit)
+        except NetsimError as exc:
+            raise NetsimError(f"node '{node}': {what}: {exc}") from None
+    if isinstance(value, bool):
+        raise NetsimError(f"node '{node}': {what} must be a number in {unit}, got {value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise NetsimError(
+            f"node '{node}': {what} must be a number in {unit} or a quantity such as "
+            f"'10 {unit}', got {value!r}"
+        ) from None
 
 
 @dataclass
@@ -71,12 +93,19 @@ class Network:
     def node(
         self,
         name: str,
-        mass: float = 0.0,
+        mass: Quantity = 0.0,
         fixed: bool = False,
-        x0: float | None = None,
-        v0: float | None = None,
+        x0: Quantity | None = None,
+        v0: Quantity | None = None,
     ) -> Network:
-        """Add a node; ``mass`` [kg] >= 0, ``x0`` [m], ``v0`` [m/s] (see :class:`Node`)."""
+        """Add a node; ``mass`` [kg] >= 0, ``x0`` [m], ``v0`` [m/s] (see :class:`Node`).
+
+        Each value is a number in SI units or a quantity string such as ``"250 kg"`` or
+        ``"35 km/h"`` (converted, with its dimension checked, as in model files).
+        """
+        mass = _si(mass, "kg", name, "mass")
+        x0 = None if x0 is None else _si(x0, "m", name, "x0")
+        v0 = None if v0 is None else _si(v0, "m/s", name, "v0")
         if name in self.nodes or name in self.elements:
             raise NetsimError(f"duplicate name '{name}' (node and element names must be unique)")
         if not np.isfinite(mass) or mass < 0:
@@ -91,22 +120,26 @@ class Network:
         self.nodes[name] = Node(name, float(mass), fixed, x0, v0)
         return self
 
-    def mass(self, name: str, mass: float, x0: float | None = None, v0: float | None = None):
-        """Add a node with ``mass`` [kg] > 0."""
+    def mass(
+        self, name: str, mass: Quantity, x0: Quantity | None = None, v0: Quantity | None = None
+    ) -> Network:
+        """Add a node with ``mass`` [kg] > 0 (numbers in SI units, or quantity strings)."""
+        mass = _si(mass, "kg", name, "mass")
         if not mass > 0:
             raise NetsimError(f"node '{name}': mass must be > 0 kg, got {mass}")
         return self.node(name, mass=mass, x0=x0, v0=v0)
 
-    def fixed(self, name: str, x0: float = 0.0) -> Network:
-        """Add a node held at ``x0`` [m]."""
+    def fixed(self, name: str, x0: Quantity = 0.0) -> Network:
+        """Add a node held at ``x0`` [m] (a number, or a quantity string such as ``"5 cm"``)."""
         return self.node(name, fixed=True, x0=x0)
 
     # -- elements -----------------------------------------------------------------------------
     def add(self, name: str, type: str | type[Element], *nodes: str, **params: Any) -> Network:
         """Add an element of ``type`` (a registered name or an Element subclass) on ``nodes``.
 
-        Parameters are SI values keyed by the type's parameter names; missing ones take their
-        defaults, unknown ones are an error.
+        Parameters are keyed by the type's parameter names: SI numbers or quantity strings in
+        any unit of the right dimension (``k="578 kN/m"``); missing ones take their defaults,
+        unknown ones are an error.
         """
         cls = element_type(type) if isinstance(type, str) else type
         if name in self.elements or name in self.nodes:
@@ -118,9 +151,11 @@ class Network:
             )
         for port, node in zip(cls.ports, nodes):
             if node not in self.nodes:
-                known = ", ".join(sorted(self.nodes)) or "none yet"
+                close = difflib.get_close_matches(str(node), list(self.nodes), n=1)
+                hint = f"did you mean '{close[0]}'? " if close else ""
+                known = ", ".join(self.nodes) or "none yet"
                 raise NetsimError(
-                    f"element '{name}' {port}: unknown node '{node}' (known: {known})"
+                    f"element '{name}' {port}: unknown node '{node}' ({hint}known: {known})"
                 )
         if len(set(nodes)) != len(nodes):
             raise NetsimError(f"element '{name}' connects node '{nodes[0]}' to itself")
@@ -129,15 +164,15 @@ class Network:
         )
         return self
 
-    def spring(self, name: str, a: str, b: str, k: float, length: float = 0.0) -> Network:
+    def spring(self, name: str, a: str, b: str, k: Quantity, length: Quantity = 0.0) -> Network:
         """Linear spring from ``a`` to ``b``: ``k`` [N/m], free ``length`` [m]."""
         return self.add(name, "spring", a, b, k=k, length=length)
 
-    def damper(self, name: str, a: str, b: str, c: float) -> Network:
+    def damper(self, name: str, a: str, b: str, c: Quantity) -> Network:
         """Linear damper from ``a`` to ``b``: ``c`` [N s/m]."""
         return self.add(name, "damper", a, b, c=c)
 
-    def inerter(self, name: str, a: str, b: str, inertance: float) -> Network:
+    def inerter(self, name: str, a: str, b: str, inertance: Quantity) -> Network:
         """Inerter from ``a`` to ``b`` with ``inertance`` [kg] (its parameter ``b``)."""
         return self.add(name, "inerter", a, b, b=inertance)
 
@@ -184,7 +219,12 @@ def check_params(name: str, cls: type[Element], given: dict[str, Any]) -> dict[s
                 f"element '{name}' ({cls.type_name}): missing parameter '{pname}' "
                 f"({par.description}, {par.unit})"
             )
-        if not (par.kind == "function" and callable(value)):
+        if isinstance(value, str):
+            try:
+                value = to_si(value, par.unit)
+            except NetsimError as exc:
+                raise NetsimError(f"element '{name}' ({cls.type_name}): {pname}: {exc}") from None
+        elif not (par.kind == "function" and callable(value)):
             try:
                 value = float(value)
             except (TypeError, ValueError):

@@ -43,7 +43,7 @@ from typing import Any, ClassVar
 import numpy as np
 import scipy.sparse as sp
 
-from netsim.errors import NetsimError
+from netsim.errors import NetsimError, warn
 
 
 @dataclass(frozen=True)
@@ -256,9 +256,27 @@ def _load_entry_points() -> None:
     from importlib.metadata import entry_points
 
     for ep in entry_points(group=ENTRY_POINT_GROUP):
-        cls = ep.load()
-        if isinstance(cls, type) and issubclass(cls, Element):
-            _REGISTRY.setdefault(cls.type_name or ep.name, cls)
+        # One broken or rogue plugin must not take every command down: skip it and say why.
+        dist = getattr(getattr(ep, "dist", None), "name", None) or "unknown distribution"
+        label = f"plugin '{ep.name} = {ep.value}' (from {dist})"
+        try:
+            cls = ep.load()
+        except Exception as exc:  # anything a plugin's import can raise, SyntaxError included
+            reason = (str(exc).strip().splitlines() or [""])[0]
+            warn(f"{label} skipped: it fails to load ({type(exc).__name__}: {reason})")
+            continue
+        if not (isinstance(cls, type) and issubclass(cls, Element)):
+            warn(f"{label} skipped: it is not a netsim.elements.Element subclass")
+            continue
+        name = cls.type_name or ep.name
+        taken = _REGISTRY.get(name)
+        if taken is not None and taken is not cls:
+            warn(
+                f"{label} refused: type name '{name}' is already taken by "
+                f"{taken.__module__}.{taken.__qualname__}; rename the plugin's type_name"
+            )
+            continue
+        _REGISTRY[name] = cls
 
 
 def element_types() -> dict[str, type[Element]]:
