@@ -23,6 +23,8 @@ EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports a process stopped by 
 EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, what `set -o pipefail` sees from `yes | head -1`
 RESULT_SUFFIXES = (".csv", ".json")
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+# the processed pulse CSV: SI units in brackets, which `netsim plot` and `netsim pulse` read
+PULSE_CSV_HEADER = ("t [s]", "a [m/s2]", "v [m/s]", "x [m]")
 
 
 def _or(choices: tuple[str, ...]) -> str:
@@ -303,11 +305,14 @@ def _cfc_class(text: str) -> int:
 def add_data_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--time-col", help="CSV: name of the time column (default: first)")
     p.add_argument("--accel-col", help="CSV: name of the acceleration column (default: second)")
-    p.add_argument("--accel-unit", default="g", help="CSV: g (default) or m/s2")
+    p.add_argument(
+        "--accel-unit",
+        help="CSV: g or m/s2 (default: the column name's unit, e.g. 'a [m/s2]', else g)",
+    )
     p.add_argument(
         "--time-unit",
         choices=["s", "ms"],
-        help="CSV: time unit (default: s, or ms when the column name says so)",
+        help="CSV: time unit (default: the column name's, e.g. 't [ms]' or 'time_ms', else s)",
     )
     p.add_argument("--curve", type=int, help="EV5: curve number")
     p.add_argument("--channel", help="ISO-MME: channel number or code")
@@ -320,7 +325,11 @@ def add_data_options(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--cfc", type=_cfc_class, help="SAE J211 / ISO 6487 channel class: 60, 180, 600, 1000"
     )
-    g.add_argument("--butter", help="zero-phase Butterworth ORDER,HZ, e.g. 3,300 (the paper's)")
+    g.add_argument(
+        "--butter",
+        type=_butter_text,
+        help="zero-phase Butterworth ORDER,HZ, e.g. 3,300 (the paper's); order 1 to 12",
+    )
     p.add_argument(
         "--standard",
         default="J211",
@@ -329,11 +338,50 @@ def add_data_options(p: argparse.ArgumentParser) -> None:
     )
 
 
-def load_analysis(args: argparse.Namespace):
-    """Read, filter and analyse the pulse the options describe."""
-    from netsim.pulse import analyse, butterworth, cfc_filter, read_pulse
+def _butter_text(text: str) -> str:
+    """``--butter ORDER,HZ``, checked when the command line is read (the text is kept)."""
+    _butter_numbers(text)
+    return text
+
+
+def _butter_numbers(text: str) -> tuple[int, float]:
+    from netsim.pulse.filters import MAX_ORDER
+
+    order, _, hz = text.partition(",")
+    try:
+        n, f = int(order), float(hz)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"'{text}': write ORDER,HZ, e.g. 3,300 (or leave --butter out: no filter)"
+        ) from None
+    if not 1 <= n <= MAX_ORDER or not (math.isfinite(f) and f > 0):
+        raise argparse.ArgumentTypeError(
+            f"'{text}': the order must be 1 to {MAX_ORDER} and the cut-off a "
+            "positive frequency in Hz, e.g. 3,300"
+        )
+    return n, f
+
+
+def _positive_option(text: str, unit: str, option: str) -> float:
+    """A quantity option (``--v0 '35 km/h'``, ``--mass 1719``) in SI, refused unless > 0."""
     from netsim.units import to_si
 
+    try:
+        value = to_si(text, unit)
+    except NetsimError as exc:
+        raise exc.located(option) from None
+    if not (math.isfinite(value) and value > 0):
+        raise NetsimError(f"must be > 0 {unit}, got '{text}'", option)
+    return value
+
+
+def load_analysis(args: argparse.Namespace):
+    """Read, filter and analyse the pulse the options describe (options checked first)."""
+    from netsim.pulse import analyse, butterworth, cfc_filter, read_pulse
+
+    v0 = None if args.v0 is None else _positive_option(args.v0, "m/s", "--v0")
+    if getattr(args, "mass", None) is not None:
+        _positive_option(args.mass, "kg", "--mass")
     pulse = read_pulse(
         args.data,
         time_col=args.time_col,
@@ -344,23 +392,20 @@ def load_analysis(args: argparse.Namespace):
         channel=args.channel,
     )
     a = pulse.a
-    if args.cfc is not None:
-        a = cfc_filter(a, pulse.dt, args.cfc, args.standard)
-    elif args.butter:
-        try:
-            order, hz = args.butter.split(",")
-            a = butterworth(a, pulse.dt, int(order), float(hz))
-        except ValueError:
-            raise NetsimError(f"--butter '{args.butter}': write ORDER,HZ, e.g. 3,300") from None
-    if args.v0 is not None:
-        try:
-            v0, source = to_si(args.v0, "m/s"), "given"
-        except NetsimError as exc:
-            raise exc.located("--v0") from None
+    try:
+        if args.cfc is not None:
+            a = cfc_filter(a, pulse.dt, args.cfc, args.standard)
+        elif args.butter is not None:
+            a = butterworth(a, pulse.dt, *_butter_numbers(args.butter))
+    except NetsimError as exc:
+        option = f"--cfc {args.cfc}" if args.cfc is not None else f"--butter {args.butter}"
+        raise exc.located(f"{pulse.source} {option}") from None
+    if v0 is not None:
+        source = "given"
     elif pulse.v0:
         v0, source = pulse.v0, "file header"
     else:
-        v0, source = None, ""
+        source = ""
     return pulse, analyse(pulse.t, a, v0, v0_source=source)
 
 
@@ -375,7 +420,12 @@ def cmd_pulse(args: argparse.Namespace) -> int:
         print(f"{pulse.source} {pulse.channel}: {len(pulse.t)} samples at {1 / pulse.dt:g} Hz")
         rows = [
             ("impact speed v0", res.v0, "m/s", f"({res.v0_source})"),
-            ("maximum crush", res.max_crush, "m", ""),
+            (
+                "maximum crush",
+                res.max_crush,
+                "m",
+                "" if math.isfinite(res.rebound_velocity) else "(largest in the record)",
+            ),
             ("time of maximum crush", res.t_max_crush * 1e3, "ms", ""),
             ("rebound velocity", res.rebound_velocity, "m/s", ""),
             ("time of separation", res.t_separation * 1e3, "ms", ""),
@@ -386,14 +436,17 @@ def cmd_pulse(args: argparse.Namespace) -> int:
             ("ASI (longitudinal)", res.asi, "-", ""),
         ]
         for name, value, unit, note in rows:
-            print(f"  {name:<28}{value:>10.4f} {unit:<4}{note}")
+            if math.isfinite(value):
+                print(f"  {name:<28}{value:>10.4f} {unit:<4}{note}")
+            else:  # the record does not reach it; a warning says why
+                print(f"  {name:<28}{'-':>10} {unit:<4}(not reached)")
     if args.out:
         import csv as _csv
 
         def write(path: str) -> None:
             with open(path, "w", newline="") as fh:
                 w = _csv.writer(fh)
-                w.writerow(["t", "a", "v", "x"])
+                w.writerow(PULSE_CSV_HEADER)
                 w.writerows(zip(res.t.tolist(), res.a.tolist(), res.v.tolist(), res.x.tolist()))
 
         _write_atomic(args.out, write)
@@ -437,10 +490,9 @@ def cmd_fit(args: argparse.Namespace) -> int:
 
 
 def _test_mass(args: argparse.Namespace, pulse) -> float | None:
-    from netsim.units import to_si
 
     if args.mass is not None:
-        return to_si(args.mass, "kg")
+        return _positive_option(args.mass, "kg", "--mass")
     return None if args.model_mass else pulse.mass
 
 
@@ -563,7 +615,7 @@ def build_parser() -> argparse.ArgumentParser:
     pu = sub.add_parser("pulse", help="filter, integrate and summarise a crash pulse")
     pu.add_argument("data", help="CSV, NHTSA .EV5 (or a curve file beside it), ISO-MME")
     add_data_options(pu)
-    pu.add_argument("--out", help="processed CSV: t, a, v, x (SI)")
+    pu.add_argument("--out", help="processed CSV: t [s], a [m/s2], v [m/s], x [m]")
     pu.add_argument("--plot", help="figure of a, v and crush")
     pu.add_argument("--json", action="store_true", help="key figures as JSON (SI)")
     pu.add_argument("--force", action="store_true")

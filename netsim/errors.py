@@ -43,6 +43,9 @@ class NetsimWarning(UserWarning):
     """Something the user should check, though netsim could go on (the CLI prints one line)."""
 
 
-def warn(message: str) -> None:
-    """Issue a :class:`NetsimWarning`; ``netsim`` prints it as ``netsim: warning: message``."""
-    warnings.warn(message, NetsimWarning, stacklevel=2)
+def warn(message: str, stacklevel: int = 1) -> None:
+    """Issue a :class:`NetsimWarning`; ``netsim`` prints it as ``netsim: warning: message``.
+
+    ``stacklevel`` 1 names the caller of ``warn`` as the warning's place, 2 its caller, ...
+    """
+    warnings.warn(message, NetsimWarning, stacklevel=stacklevel + 1)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import re
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -20,21 +21,47 @@ UNITS = {
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:
-    """Columns of a results CSV (as written by ``netsim simulate``) by name."""
-    p = Path(path)
+    """Columns of a results CSV (as written by ``netsim simulate`` or ``netsim pulse --out``).
+
+    A unit in brackets ends a column name in a processed pulse (``t [s]``); it is dropped, so
+    its columns are ``t``, ``a``, ``v`` and ``x`` as in simulation results.  Lines starting
+    with ``#`` are comments.
+    """
+    from netsim.textio import read_text
+
+    src = str(path)
+    lines = read_text(path, "results CSV").splitlines()
+    # "# ..." comment lines are skipped (blanked, so that line numbers stay right)
+    reader = csv.reader("" if ln.lstrip().startswith("#") else ln for ln in lines)
     try:
-        with open(p, newline="") as fh:
-            rows = list(csv.reader(fh))
-    except OSError as exc:
-        raise NetsimError(f"cannot read results: {exc.strerror}", str(p)) from None
+        rows = [(n, r) for n, r in enumerate(reader, 1) if r]
+    except csv.Error as exc:  # e.g. a field beyond the csv module's 128 kB limit
+        raise NetsimError(f"not readable as CSV: {exc}", f"{src}:{reader.line_num}") from None
     if len(rows) < 2:
-        raise NetsimError("a results CSV needs a header row and at least one data row", str(p))
-    head = rows[0]
-    try:
-        data = np.array([[float(v) for v in row] for row in rows[1:]])
-    except ValueError as exc:
-        raise NetsimError(f"non-numeric value in results: {exc}", str(p)) from None
+        raise NetsimError("a results CSV needs a header row and at least one data row", src)
+    head = [re.sub(r"\s*\[[^\]]*\]$", "", h.strip()) for h in rows[0][1]]
+    if len(set(head)) != len(head) or not all(head):
+        raise NetsimError("the header row has an empty or repeated column name", f"{src}:1")
+    data = np.empty((len(rows) - 1, len(head)))
+    for k, (line, row) in enumerate(rows[1:]):
+        if len(row) != len(head):
+            raise NetsimError(
+                f"{len(row)} value(s), the header has {len(head)} columns", f"{src}:{line}"
+            )
+        try:
+            data[k] = [float(v) for v in row]
+        except ValueError:
+            bad = next(v for v in row if not _is_float(v))
+            raise NetsimError(f"'{bad.strip()[:40]}' is not a number", f"{src}:{line}") from None
     return {name: data[:, i] for i, name in enumerate(head)}
+
+
+def _is_float(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def _figure():

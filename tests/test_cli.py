@@ -172,8 +172,25 @@ def test_console_script_cold_start_and_error_without_traceback(tmp_path):
 def test_simulate_cli_options(tmp_path):
     out = tmp_path / "r.csv"
     model = ROOT / "models" / "kelvin-raw.yaml"
-    assert main(["simulate", str(model), "--t-end", "150 ms", "--method", "DOP853",
-                 "--rtol", "1e-10", "--atol", "1e-13", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                str(model),
+                "--t-end",
+                "150 ms",
+                "--method",
+                "DOP853",
+                "--rtol",
+                "1e-10",
+                "--atol",
+                "1e-13",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     data = read_csv(out)
     assert data["t"][-1] == pytest.approx(0.15)
     k, c = 297392.0, 3223.0

@@ -172,7 +172,7 @@ def test_processed_csv_and_plot(tmp_path, capsys):
         == 0
     )
     head = out.read_text().splitlines()[0]
-    assert head == "t,a,v,x"
+    assert head == "t [s],a [m/s2],v [m/s],x [m]"
     assert fig.stat().st_size > 20_000
 
 

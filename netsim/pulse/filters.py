@@ -27,6 +27,21 @@ FACTORS = {"J211": 2.0775, "ISO6487": 1.25 * 5.0 / 3.0}
 CLASSES = (60, 180, 600, 1000)
 # The -3 dB frequency F_N and the pass-band limit F_H of each class (J211-1 Table 1).
 F_N = {60: 100.0, 180: 300.0, 600: 1000.0, 1000: 1650.0}
+# A sampling rate this many times the corner puts the poles within ~1e-5 of z = 1, where the
+# coefficients lose their digits (at 1e7 lfilter_zi fails on a singular matrix): resample first.
+MAX_RATE_RATIO = 1e5
+MAX_ORDER = 12  # a higher-order Butterworth is never what a crash pulse needs (and is slow)
+
+
+def _check_rate(dt: float, corner: float, what: str) -> None:
+    if not (np.isfinite(dt) and dt > 0):
+        raise NetsimError(f"the sampling interval must be a positive time, got {dt:g} s")
+    if 1.0 / (dt * corner) > MAX_RATE_RATIO:
+        raise NetsimError(
+            f"sampling at {1 / dt:.3g} Hz is more than {MAX_RATE_RATIO:g} times the {what} "
+            f"corner of {corner:g} Hz: the filter would lose its accuracy; check the time unit "
+            "(--time-unit) or resample the pulse first"
+        )
 
 
 def cfc_coefficients(
@@ -35,8 +50,12 @@ def cfc_coefficients(
     """(b, a) of one pass, in scipy's convention a[0] y[i] = sum b x - sum a[1:] y."""
     if standard not in FACTORS:
         raise NetsimError(f"standard '{standard}': choose {' or '.join(FACTORS)}")
-    if not cfc > 0:
-        raise NetsimError(f"CFC must be positive, got {cfc}")
+    if cfc not in CLASSES:
+        raise NetsimError(
+            f"CFC {cfc:g} is not a channel class of SAE J211 / ISO 6487 (60, 180, 600, 1000); "
+            "for another corner frequency use a Butterworth filter"
+        )
+    _check_rate(dt, cfc * FACTORS[standard], f"CFC {cfc:g} design")
     half = math.pi * cfc * FACTORS[standard] * dt
     if half >= math.pi / 2:
         raise NetsimError(f"sampling at {1 / dt:g} Hz is too slow for CFC {cfc:g}")
@@ -77,11 +96,14 @@ def cfc_filter(
 def butterworth(
     x: np.ndarray, dt: float, order: int, cutoff: float, pad: float = 0.01
 ) -> np.ndarray:
-    """Zero-phase Butterworth low-pass of ``order`` and ``cutoff`` [Hz], run forward-backward."""
-    if order < 1 or not cutoff > 0:
+    """Zero-phase Butterworth low-pass of ``order`` (1 to 12) and ``cutoff`` [Hz] (below the
+    Nyquist frequency), run forward-backward."""
+    if not 1 <= order <= MAX_ORDER or not (np.isfinite(cutoff) and cutoff > 0):
         raise NetsimError(
-            f"Butterworth needs order >= 1 and a positive cut-off, got {order}, {cutoff}"
+            f"Butterworth needs an order of 1 to {MAX_ORDER} and a positive cut-off in Hz, "
+            f"got {order}, {cutoff:g}"
         )
+    _check_rate(dt, cutoff, "Butterworth")
     if cutoff >= 0.5 / dt:
         raise NetsimError(f"cut-off {cutoff:g} Hz is above the Nyquist frequency {0.5 / dt:g} Hz")
     sos = signal.butter(order, cutoff, fs=1.0 / dt, output="sos")

@@ -1,11 +1,12 @@
 """Integration of a pulse and the key figures of a crash (all SI).
 
 Time zero is first contact.  Samples before it (pre-trigger) are filtered with the rest but not
-integrated: there the vehicle moves at ``v0`` and its crush is ``v0 t`` (negative).
+integrated: there the vehicle moves at ``v0`` and its crush is 0 (nothing touches yet).
 
 Key figures (positive crush toward the obstacle):
 
-* ``max_crush`` C [m] and ``t_max_crush`` t_m [s]: first zero of the velocity.
+* ``max_crush`` C [m] and ``t_max_crush`` t_m [s]: first zero of the velocity (when the
+  velocity never reaches 0 in the record: the largest crush in it, with a warning).
 * ``rebound_velocity`` [m/s] (<= 0) and ``t_separation`` [s]: the velocity when the
   acceleration first returns to zero after t_m, i.e. the largest rebound speed (the paper's
   separation point); ``restitution`` = |rebound| / v0; ``delta_v`` = v0 - rebound.
@@ -18,21 +19,26 @@ Key figures (positive crush toward the obstacle):
 * ``asi`` [-]: acceleration severity index from 50 ms moving averages,
   max sqrt((ax/12g)^2 + (ay/9g)^2 + (az/10g)^2); with only the longitudinal channel it is
   max |ax| / 12 g.  Pass ``ay``, ``az`` (same sampling) for the full index.
+
+A figure the record does not reach (no rebound before it ends, an occupant that never travels
+65 mm, a record shorter than 50 ms for ASI) is NaN in :class:`Analysis`, ``None`` in
+:meth:`Analysis.figures`, and named in :attr:`Analysis.warnings`.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from netsim.errors import NetsimError
+from netsim.errors import NetsimError, warn
 from netsim.pulse.io import G
 
 OLC_FREE = 0.065  # m, occupant free flight
 OLC_TOTAL = 0.300  # m, free flight plus restraint
 THIV_DX = 0.6  # m
+ESTIMATED = "estimated: vehicle at rest at the end of the record"
 
 
 @dataclass
@@ -54,16 +60,18 @@ class Analysis:
     olc: float
     thiv: float
     asi: float
+    warnings: list[str] = field(default_factory=list)
 
-    def figures(self) -> dict[str, float | str]:
+    def figures(self) -> dict[str, float | str | list[str] | None]:
+        """The key figures (SI) for JSON: a figure that is not reached is ``None``."""
         d = asdict(self)
         for k in ("t", "a", "v", "x"):
             d.pop(k)
-        return d
+        return {k: None if isinstance(v, float) and not np.isfinite(v) else v for k, v in d.items()}
 
 
 def integrate(t: np.ndarray, a: np.ndarray, v0: float) -> tuple[np.ndarray, np.ndarray]:
-    """Velocity [m/s] and crush [m] from contact (t = 0) on; v0 t before it."""
+    """Velocity [m/s] and crush [m] from contact (t = 0) on; v0 and 0 before it."""
     after = t >= 0
     if after.sum() < 2:
         raise NetsimError("the pulse has no samples after time zero (first contact)")
@@ -76,8 +84,9 @@ def integrate(t: np.ndarray, a: np.ndarray, v0: float) -> tuple[np.ndarray, np.n
     xx = cumulative_trapezoid(vv, tt, initial=0.0)
     if ta[0] > 0:
         vv, xx = vv[1:], xx[1:]
+    # before contact the vehicle moves at v0 but nothing is crushed yet
     v = np.where(after, 0.0, v0)
-    x = np.where(after, 0.0, v0 * t)
+    x = np.zeros_like(t, dtype=float)
     v[after], x[after] = vv, xx
     return v, x
 
@@ -161,11 +170,12 @@ def analyse(
 ) -> Analysis:
     """Integrate an (already filtered) pulse and compute its key figures."""
     if v0 is None:
-        v0, v0_source = estimate_v0(t, a), "estimated: vehicle at rest at the end of the record"
+        v0, v0_source = estimate_v0(t, a), ESTIMATED
     if not v0 > 0:
         raise NetsimError(f"impact speed must be > 0 m/s, got {v0:g}; give --v0")
     v, x = integrate(t, a, v0)
     t_m, k = _first_crossing(t, v, 0.0, rising=False)
+    j_found = False
     if k is None:
         C = float(np.max(x))
         t_m = float(t[int(np.argmax(x))])
@@ -173,13 +183,15 @@ def analyse(
     else:
         C = float(np.interp(t_m, t, x))
         t_sep, j = _first_crossing(t, a, t_m, rising=True)
+        # separated: the acceleration comes back up (or already is) to 0 after t_m
+        j_found = j is not None or bool(np.any(a[t >= t_m] >= 0))
         if j is None:  # the record ends during rebound: take its fastest point
             j = int(np.argmin(np.where(t >= t_m, v, np.inf)))
             t_sep, v_r = float(t[j]), float(v[j])
         else:
             v_r = float(np.interp(t_sep, t, v))
     sep = -v_r if np.isfinite(v_r) else float("nan")
-    return Analysis(
+    res = Analysis(
         t=t,
         a=a,
         v=v,
@@ -196,3 +208,48 @@ def analyse(
         thiv=thiv(t, a),
         asi=asi(t, a, ay, az),
     )
+    res.warnings = _plausibility(res, no_stop=k is None, separated=j_found)
+    for message in res.warnings:
+        warn(message, stacklevel=2)  # the place that called analyse
+    return res
+
+
+UNIT_RATIO = 3.0  # the pulse's velocity change against V0 outside [1/3, 3]: a unit is wrong
+
+
+def _plausibility(res: Analysis, no_stop: bool, separated: bool) -> list[str]:
+    """What the user should know about figures the record does not give, or does not trust."""
+    out = []
+    t_end = res.t[-1] * 1e3
+    if res.v0_source != ESTIMATED:  # an estimate agrees with the pulse by construction
+        dv = -float(np.trapezoid(res.a[res.t >= 0], res.t[res.t >= 0]))
+        ratio = dv / res.v0
+        if not 1 / UNIT_RATIO <= ratio <= UNIT_RATIO:
+            out.append(
+                f"the pulse's velocity change ({dv:.3g} m/s) is {ratio:.3g} times the impact "
+                f"speed ({res.v0:.3g} m/s, {res.v0_source}): check --accel-unit (g or m/s2), "
+                "the time unit (--time-unit) and --v0"
+            )
+    if no_stop:
+        out.append(
+            f"the velocity never reaches 0 in the record (it ends at {t_end:.1f} ms with "
+            f"v = {res.v[-1]:.3g} m/s): maximum crush is the largest in the record; rebound "
+            "velocity, separation, restitution and delta-V are not reached"
+        )
+    elif not separated:
+        out.append(
+            f"the acceleration does not return to 0 after maximum crush before the record ends "
+            f"({t_end:.1f} ms): rebound velocity and separation are the fastest rebound in "
+            "the record"
+        )
+    missing = [
+        name for name, value in (("OLC", res.olc), ("THIV", res.thiv)) if not np.isfinite(value)
+    ]
+    if missing:
+        out.append(
+            f"{' and '.join(missing)} not reached: the occupant's free flight (65 mm for OLC, "
+            "0.6 m for THIV) does not end within the record"
+        )
+    if not np.isfinite(res.asi):
+        out.append("ASI not computed: the record after contact is shorter than 50 ms")
+    return out
