@@ -665,9 +665,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _say(text: str) -> None:
-    """One line on stderr; a stderr that is gone (a cut ``2>&1 | head``) is not an error."""
+    """One line on stderr; a stderr that is gone (a cut ``2>&1 | head``) is not an error.
+
+    Control characters (from a hostile file's column names, say) are shown escaped, so a
+    message can neither span lines nor drive the terminal.
+    """
+    line = " ".join(text.splitlines())
+    line = "".join(c if c.isprintable() else repr(c)[1:-1] for c in line)
     try:
-        print(" ".join(text.splitlines()), file=sys.stderr)
+        print(line, file=sys.stderr)
     except (BrokenPipeError, ValueError):
         pass
 

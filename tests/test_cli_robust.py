@@ -371,3 +371,11 @@ def test_main_restores_the_sigterm_handler(capsys):
     before = signal.getsignal(signal.SIGTERM)
     assert main(["elements"]) == 0
     assert signal.getsignal(signal.SIGTERM) is before
+
+
+def test_messages_escape_control_characters(tmp_path, capsys):
+    p = tmp_path / "p.csv"
+    p.write_text("t,a\x1b[31m\n" + "".join(f"{i * 1e-4},-1\n" for i in range(50)))
+    assert main(["pulse", str(p), "--accel-col", "b"]) == 2
+    err = one_line_error(capsys)
+    assert "\x1b" not in err and "a\\x1b[31m" in err

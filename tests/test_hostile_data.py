@@ -223,7 +223,9 @@ def test_compare_on_a_pulse_without_t0(tmp_path):
     assert code == 0, err
 
 
-REFERENCE = read_pulse(DATA / "tab.csv")
+def reference():
+    """The samples all awkward formats hold: tab.csv's, in s and g."""
+    return read_pulse(DATA / "tab.csv")
 
 
 @pytest.mark.parametrize(
@@ -242,9 +244,9 @@ REFERENCE = read_pulse(DATA / "tab.csv")
 def test_awkward_formats_read_the_same_samples(name, made):
     """Each of these holds the samples of tab.csv, in g and s: they must read alike."""
     kw = {"curve": 1} if name.endswith(".EV5") else {}
-    p = read_pulse(path_of(name, made), **kw)
-    assert np.array_equal(p.t, REFERENCE.t) and np.allclose(p.a, REFERENCE.a, rtol=1e-12)
-    assert REFERENCE.t[0] == pytest.approx(-0.004) and REFERENCE.dt == pytest.approx(5e-4)
+    p, ref = read_pulse(path_of(name, made), **kw), reference()
+    assert np.array_equal(p.t, ref.t) and np.allclose(p.a, ref.a, rtol=1e-12)
+    assert ref.t[0] == pytest.approx(-0.004) and ref.dt == pytest.approx(5e-4)
 
 
 def test_isomme_channel_by_number_or_code():
@@ -252,7 +254,7 @@ def test_isomme_channel_by_number_or_code():
     a = read_pulse(folder, channel="1")
     assert np.array_equal(a.a, read_pulse(folder, channel="001").a)
     assert np.array_equal(a.a, read_pulse(folder, channel="10VEHC0000ACXP").a)
-    assert np.allclose(a.a, REFERENCE.a, atol=1e-5)  # the channel file has 6 decimals in g
+    assert np.allclose(a.a, reference().a, atol=1e-5)  # the channel file has 6 decimals in g
 
 
 # -- results CSVs: netsim plot ------------------------------------------------------------------
