@@ -258,7 +258,7 @@ def _load_entry_points() -> None:
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         # One broken or rogue plugin must not take every command down: skip it and say why.
         dist = getattr(getattr(ep, "dist", None), "name", None) or "unknown distribution"
-        label = f"plugin '{ep.name} = {ep.value}' (from {dist})"
+        label = f"plugin '{ep.name} = {getattr(ep, 'value', '?')}' (from {dist})"
         try:
             cls = ep.load()
         except Exception as exc:  # anything a plugin's import can raise, SyntaxError included
