@@ -173,16 +173,16 @@ def test_figures_not_reached_are_not_nan(capsys):
     assert "(not reached)" in out and "(largest in the record)" in out
 
 
+@pytest.mark.filterwarnings("ignore::netsim.NetsimWarning")
 def test_delta_v_far_from_v0_warns_about_the_unit():
     t = np.arange(-0.005, 0.15, 1e-4)
     dv, w = 12.0, 0.1
     a = np.where((t >= 0) & (t <= w), -dv * np.pi / (2 * w) * np.sin(np.pi * t / w), 0.0)
-    analyse(t, a, 10.0)  # in m/s2: plausible
-    with pytest.warns(NetsimWarning, match="check --accel-unit"):
-        res = analyse(t, a * G, 10.0, v0_source="file header")  # m/s2 read as g
+    assert analyse(t, a, 10.0).warnings == []  # in m/s2: plausible
+    res = analyse(t, a * G, 10.0, v0_source="file header")  # m/s2 read as g
     assert "is 11.8 times the impact speed" in res.warnings[0]
-    with pytest.warns(NetsimWarning, match="check --accel-unit"):
-        analyse(t, a / G, 10.0)  # g read as m/s2
+    res = analyse(t, a / G, 10.0)  # g read as m/s2: it never stops, which is warned too
+    assert any("check --accel-unit" in w for w in res.warnings)
 
 
 # -- the processed pulse -----------------------------------------------------------------------
