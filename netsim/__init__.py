@@ -8,9 +8,16 @@ Conventions: SI units; one axis with +x toward the obstacle; a two-node element'
 """
 
 from netsim import closed_forms
+from netsim._version import __version__
 from netsim.assemble import DAE, assemble
 from netsim.elements import Element, Parameter, TwoNodeElement, element_types, register
-from netsim.errors import AccuracyError, NetsimError, ReductionError, SolverError
+from netsim.errors import (
+    AccuracyError,
+    NetsimError,
+    NetsimWarning,
+    ReductionError,
+    SolverError,
+)
 from netsim.network import Network, Node
 from netsim.reduce import ReducedODE, reduce
 from netsim.results import Results
@@ -21,6 +28,7 @@ __all__ = [
     "DAE",
     "Element",
     "Event",
+    "NetsimWarning",
     "NetsimError",
     "Network",
     "Node",
@@ -30,6 +38,7 @@ __all__ = [
     "Results",
     "SolverError",
     "TwoNodeElement",
+    "__version__",
     "assemble",
     "closed_forms",
     "element_types",

@@ -66,7 +66,7 @@ def specs(draw, mass=(0.1, 2000.0), spring=(1e2, 1e7), damper=(1.0, 1e5), max_ma
         element(node, parent)
     for _ in range(draw(st.integers(0, n + 2))):
         a = draw(st.integers(-1, n - 1))
-        b = draw(st.integers(-1, n - 1).filter(lambda x: x != a))
+        b = draw(st.sampled_from([i for i in range(-1, n) if i != a]))
         element(a, b)
     return Spec(masses, v0, n_zero, elements)
 
