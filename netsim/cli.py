@@ -169,7 +169,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     )
     update, close = _progress(settings["t_end"])
     try:
-        res = simulate(net, progress=update, **settings)
+        res = simulate(net, progress=update, max_rows=args.max_rows, **settings)
     finally:
         close()
     print(summary(model.spec.name, net, res))

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from netsim import sizes
 from netsim.assemble import assemble
 from netsim.errors import AccuracyError, NetsimError, SolverError
 from netsim.events import CrushHistory, CrushPeak, Rebound, brackets, illinois, locate_user
@@ -120,6 +121,7 @@ def simulate(
     events: Sequence[Event] = (),
     max_crush_of: Sequence[str] | None = None,
     progress: Callable[[float], None] | None = None,
+    max_rows: int | None = None,
 ) -> Results:
     """Simulate a network from t = 0 to ``t_end`` [s] and return its :class:`Results`.
 
@@ -127,12 +129,18 @@ def simulate(
     the solver's own steps; the run always covers [0, t_end] (unless a terminal event stops it).
     ``events``: :class:`Event` objects; ``max_crush_of``: node or two-node element names whose
     crush peaks are located (default: every mass); for masses the rebound is located too.
-    ``progress`` is called with the current time as a time-stepper advances.
+    ``progress`` is called with the current time as a time-stepper advances.  An output of
+    more than :data:`netsim.sizes.MAX_VALUES` values is refused before the run, unless
+    ``max_rows`` allows that many rows.
     """
     if not (isinstance(t_end, (int, float, np.floating)) and np.isfinite(t_end) and t_end > 0):
         raise NetsimError(f"t_end must be a positive time in s, got {t_end}")
     t_end = float(t_end)
     ode = model if isinstance(model, ReducedODE) else reduce(assemble(model))
+    exact_rows = MIN_STEPS + 1 if method in ("auto", "exact") and is_lti(ode) else None
+    size = sizes.estimate_output(ode, t_end, dt, t_eval, solver_rows=exact_rows)
+    if size.known:  # a time-stepper's own steps are not known before it runs
+        sizes.check_output(size, max_rows)
     t_out = output_times(t_end, dt, t_eval)
     dae = ode.dae
     masses = [dae.node_names[i] for i in ode.roles.inertial if dae.mass[i] > 0]
@@ -397,52 +405,88 @@ def _run_ivp(ode, t_end, t_out, method, rtol, atol, builtin, events, progress) -
     user = {e.name: (te, ye) for e, te, ye in zip(events, sol.t_events or [], sol.y_events or [])}
     run = _Run(t, Y, None, user=user)
     if builtin and len(sol.t) > 1:
-        # samples: the solver's steps and SUBSAMPLES - 1 points inside each
-        frac = np.arange(SUBSAMPLES) / SUBSAMPLES
-        ts = (sol.t[:-1, None] + frac[None, :] * np.diff(sol.t)[:, None]).ravel()
-        ts = np.append(ts, sol.t[-1])
-        Ys = dense(ts)
-        Ys[:, ::SUBSAMPLES] = sol.y
-        G = _builtin_values(ode, builtin, ts, Ys)
-        for k, ev in enumerate(builtin):
-            i, j = brackets(G[k, 0], ev.direction)
-            if len(i):
-                roots = illinois(
-                    lambda tt, k=k: _builtin_values(ode, [builtin[k]], tt, dense(tt))[0, 0],
-                    ts[i],
-                    ts[j],
-                    G[k, 0, i],
-                    G[k, 0, j],
-                )
-                values = _builtin_values(ode, [builtin[k]], roots, dense(roots))[0, 1]
-            else:
-                roots = values = np.zeros(0)
-            y_end = sol.y[:, -1:]
-            end_value = _builtin_values(ode, [ev], np.array([run_end]), y_end)[0, 1, 0]
-            _store_ivp(run, ev, roots, values, ts[0], G[k, 1, 0], run_end, end_value)
+        _locate_builtin_ivp(ode, run, builtin, sol, dense, run_end)
     return run
 
 
-def _builtin_values(ode, builtin, t, Y) -> np.ndarray:
-    """(events, 2, k): each built-in event's function and reported value at states Y."""
-    nodes = ode.dae.node_names
-    pairs = _element_nodes(ode)
-    out = np.empty((len(builtin), 2, Y.shape[1]))
-    step = max(1, 2_000_000 // max(ode.dae.n_nodes, 1))  # columns a block: bounds memory
-    for lo in range(0, Y.shape[1], step):
-        sl = slice(lo, lo + step)
-        x, v, a, _ = ode.motion(np.asarray(t)[sl], Y[:, sl])
+class _EventTable:
+    """The built-in events as index arrays, evaluated for all of them at once.
+
+    A crush peak's function is ``v[p] - v[q]`` and its value ``x[p] - x[q]`` (q is a zero row for
+    a node); a rebound's function is ``a[p]`` and its value ``v[p]``.
+    """
+
+    def __init__(self, ode: ReducedODE, builtin) -> None:
+        index = {n: i for i, n in enumerate(ode.dae.node_names)}
+        zero = ode.dae.n_nodes  # an appended row of zeros
+        pairs = _element_nodes(ode)
+        p, q = np.empty(len(builtin), dtype=np.int64), np.full(len(builtin), zero)
+        self.rebound = np.array([isinstance(ev, Rebound) for ev in builtin], dtype=bool)
         for k, ev in enumerate(builtin):
             if isinstance(ev, Rebound):
-                i = nodes.index(ev.node)
-                out[k, 0, sl], out[k, 1, sl] = a[i], v[i]
-            elif ev.target in nodes:
-                i = nodes.index(ev.target)
-                out[k, 0, sl], out[k, 1, sl] = v[i], x[i]
+                p[k] = index[ev.node]
+            elif ev.target in index:
+                p[k] = index[ev.target]
             else:
-                f, to = pairs[ev.target]
-                out[k, 0, sl], out[k, 1, sl] = v[f] - v[to], x[f] - x[to]
-    return out
+                p[k], q[k] = pairs[ev.target]
+        self.ode, self.p, self.q = ode, p, q
+
+    def values(self, t, Y, rows=None, columns=None):
+        """(function, value) of events ``rows`` (default all) at the states Y, each (rows, k);
+        with ``columns``, event ``rows[j]`` only at column ``columns[j]`` (each (len,))."""
+        ode = self.ode
+        rows = np.arange(len(self.p)) if rows is None else rows
+        shape = (len(rows), Y.shape[1]) if columns is None else (len(rows),)
+        g, val = np.empty(shape), np.empty(shape)
+        step = max(1, 2_000_000 // max(ode.dae.n_nodes, 1))  # columns a block: bounds memory
+        for lo in range(0, Y.shape[1], step):
+            sl = slice(lo, lo + step)
+            x, v, a, _ = ode.motion(np.asarray(t)[sl], Y[:, sl])
+            x, v, a = (np.vstack([m, np.zeros((1, m.shape[1]))]) for m in (x, v, a))
+            p, q, reb = self.p[rows], self.q[rows], self.rebound[rows]
+            if columns is None:
+                g[:, sl] = np.where(reb[:, None], a[p], v[p] - v[q])
+                val[:, sl] = np.where(reb[:, None], v[p], x[p] - x[q])
+            else:
+                here = (columns >= lo) & (columns < lo + step)
+                c = columns[here] - lo
+                p, q, reb = p[here], q[here], reb[here]
+                g[here] = np.where(reb, a[p, c], v[p, c] - v[q, c])
+                val[here] = np.where(reb, v[p, c], x[p, c] - x[q, c])
+        return g, val
+
+
+def _locate_builtin_ivp(ode, run: _Run, builtin, sol, dense, run_end) -> None:
+    """Crush peaks and rebounds of a time-stepper's run: sampled at its steps and
+    ``SUBSAMPLES - 1`` points inside each, refined on its dense output for all at once."""
+    table = _EventTable(ode, builtin)
+    frac = np.arange(SUBSAMPLES) / SUBSAMPLES
+    ts = (sol.t[:-1, None] + frac[None, :] * np.diff(sol.t)[:, None]).ravel()
+    ts = np.append(ts, sol.t[-1])
+    Ys = dense(ts)
+    Ys[:, ::SUBSAMPLES] = sol.y
+    # events in chunks, so that their samples stay within a few tens of MB
+    chunk = max(1, 4_000_000 // len(ts))
+    found = []  # (event, lo, hi, g_lo, g_hi)
+    first, last = np.empty(len(builtin)), np.empty(len(builtin))
+    for lo in range(0, len(builtin), chunk):
+        rows = np.arange(lo, min(lo + chunk, len(builtin)))
+        G, VAL = table.values(ts, Ys, rows)
+        first[rows], last[rows] = VAL[:, 0], VAL[:, -1]
+        for r, k in enumerate(rows):
+            i, j = brackets(G[r], builtin[k].direction)
+            found += [(k, ts[a], ts[b], G[r, a], G[r, b]) for a, b in zip(i, j)]
+    if found:
+        ev, a, b, ga, gb = (np.array(col) for col in zip(*found))
+        cols = np.arange(len(ev))
+        roots = illinois(lambda tt: table.values(tt, dense(tt), ev, cols)[0], a, b, ga, gb)
+        values = table.values(roots, dense(roots), ev, cols)[1]
+    else:
+        ev = np.zeros(0, dtype=np.int64)
+        roots = values = np.zeros(0)
+    for k, e in enumerate(builtin):
+        mine = ev == k
+        _store_ivp(run, e, roots[mine], values[mine], ts[0], first[k], run_end, last[k])
 
 
 def _element_nodes(ode: ReducedODE) -> dict[str, tuple[int, int]]:

@@ -180,7 +180,7 @@ PULSES = [
 # The other readable files only differ from tab.csv in their format, and are shown to read
 # the same samples (test_awkward_formats_read_the_same_samples), so fit and compare on them
 # would repeat tab.csv's run.
-CONTENT = {"tab.csv", "ms2-read-as-g.csv", "never-stops.csv", "absurd-rate.csv"}
+CONTENT = {"tab.csv", "ms2-read-as-g.csv", "never-stops.csv", "absurd-rate.csv", "no-t0-sample.csv"}
 # read, but their figures or their contents call for a warning
 WARNS = {
     "ms2-read-as-g.csv": "check --accel-unit",
@@ -212,13 +212,8 @@ def test_pulse_readers(name, options, refusal, made, tmp_path):
             assert "netsim: warning: " in err and WARNS[name] in err, (command, err)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="solve.py's exact path relabels t_eval on its own grid and cannot take instants "
-    "that miss t = 0 (issue 7 item 1, the lead's rewrite); remove this mark with that fix, "
-    "and add no-t0-sample.csv to CONTENT",
-)
 def test_compare_on_a_pulse_without_t0(tmp_path):
+    """The t_eval defect of issue 7 item 1, reached from real data (issue 8 item 11)."""
     code, _, err = run(commands(DATA / "no-t0-sample.csv", tmp=tmp_path)["compare"], traced=False)
     assert code == 0, err
 
