@@ -164,7 +164,8 @@ def test_maximum_crush_is_the_largest_and_the_first_peak_is_separate(method):
 def test_summary_plot_and_json_agree_on_the_maximum(tmp_path, capsys, monkeypatch):
     model = tmp_path / "row.yaml"
     model.write_text(
-        "name: row\nnodes:\n  rear: {mass: 3000 kg, v0: 10 m/s}\n  front: {mass: 1000 kg, v0: 10 m/s}\n"
+        "name: row\nnodes:\n  rear: {mass: 3000 kg, v0: 10 m/s}\n"
+        "  front: {mass: 1000 kg, v0: 10 m/s}\n"
         "  wall: {fixed: true}\nelements:\n  link: {type: spring, from: rear, to: front, k: 1e5}\n"
         "  crush: {type: spring, from: front, to: wall, k: 1e6}\nsimulate: {t_end: 0.3, dt: 1e-4}\n"
     )
