@@ -218,19 +218,18 @@ class Results:
         return ["t", *self.data]
 
     @property
+    def energy_scale(self) -> float:
+        """The largest energy present over the run [J]."""
+        keys = ("kinetic", "stored", "source_work", "dissipated")
+        return max([float(np.max(np.abs(self.energy[k]), initial=0.0)) for k in keys] + [1e-300])
+
+    @property
     def energy_balance_error(self) -> float:
         """max |balance(t) - balance(0)| over the largest energy present [-]."""
         b = self.energy["balance"]
         if len(b) == 0:
             return 0.0
-        scale = max(
-            np.max(np.abs(self.energy["kinetic"])),
-            np.max(np.abs(self.energy["stored"])),
-            np.max(np.abs(self.energy["source_work"])),
-            np.max(np.abs(self.energy["dissipated"])),
-            1e-300,
-        )
-        return float(np.max(np.abs(b - b[0])) / scale)
+        return float(np.max(np.abs(b - b[0])) / self.energy_scale)
 
     def _history(self, target: str) -> CrushHistory:
         if target not in self.crush:

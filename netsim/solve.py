@@ -193,7 +193,7 @@ def simulate(
                 "report their stored and dissipated energy"
             )
         res = Results.from_run(ode, run, masses, **info)
-        failure, crashed = _fails(res, m, rt), None
+        failure, crashed = _fails(res, m, rt, at), None
         if not failure:
             return res
     if crashed is not None:
@@ -206,18 +206,19 @@ def simulate(
     raise AccuracyError(f"the result failed its checks: {failure}; {hint}")
 
 
-def _fails(res: Results, method: str, rtol: float) -> str:
+def _fails(res: Results, method: str, rtol: float, atol: float) -> str:
     """Why a result is not acceptable ('' when it is)."""
     arrays = [res.t, *res.data.values(), *res.energy.values()]
     if not all(np.all(np.isfinite(a)) for a in arrays):
         return "it is not finite"
     if not res.info["energy_checked"]:
         return ""
-    bound = EXACT_ENERGY_TOL
+    bound, floor = EXACT_ENERGY_TOL, 0.0
     if method != "exact":
-        bound = max(bound, STEPPER_ENERGY_FACTOR * rtol)
+        # the energies are states too: below their absolute tolerance [J] there is no account
+        bound, floor = max(bound, STEPPER_ENERGY_FACTOR * rtol), STEPPER_ENERGY_FACTOR * atol
     err = res.energy_balance_error
-    if err > bound:
+    if err > bound and err * res.energy_scale > floor:
         return f"energy balance error {err:.2e} exceeds {bound:.0e}"
     return ""
 

@@ -51,7 +51,10 @@ def specs(draw, mass=(0.1, 2000.0), spring=(1e2, 1e7), damper=(1.0, 1e5), max_ma
     n_zero = draw(st.integers(0, 4))
     n = n_mass + n_zero
     masses = [log_uniform(*mass) for _ in range(n_mass)]
-    v0 = [draw(st.floats(-20.0, 20.0)) for _ in range(n_mass)]
+    # speeds of crash tests (0.01 to 20 m/s either way) or at rest: not the round-off range,
+    # where a time-stepper's absolute tolerance, not the network, sets the error
+    speed = st.one_of(st.just(0.0), st.floats(0.01, 20.0), st.floats(-20.0, -0.01))
+    v0 = [draw(speed) for _ in range(n_mass)]
     elements = []
 
     def element(a, b):

@@ -43,22 +43,23 @@ def test_exact_and_lsoda_agree_at_every_requested_instant(spec, request):
         ex = netsim.simulate(net, t_end, dt=dt, t_eval=t_eval, method="exact")
     except netsim.ReductionError:
         assume(False)
-    ls = netsim.simulate(net, t_end, dt=dt, t_eval=t_eval, method="LSODA")
+    # tight tolerances: LSODA's global error grows with the number of periods in the run
+    ls = netsim.simulate(
+        net, t_end, dt=dt, t_eval=t_eval, method="LSODA", rtol=1e-11, atol=1e-14
+    )
     assert np.array_equal(ex.t, ls.t)
     if t_eval is not None:
         assert np.array_equal(ex.t, np.asarray(t_eval))
     else:
         assert ex.t[-1] == t_end and np.allclose(np.diff(ex.t)[:-1], dt, rtol=1e-9)
-    # relative to the network's largest displacement (a node that hardly moves has no scale)
-    scale = max(max(np.max(np.abs(ex[f"{n}.x"])) for n in spec.names()), 1e-300)
-    for name in spec.names():
-        assert np.max(np.abs(ex[f"{name}.x"] - ls[f"{name}.x"])) <= 1e-7 * scale, name
-    # the independent reference at the same instants
-    ref = reference(spec, ex.t)
+    # relative to the network's largest displacement over the run (the independent reference
+    # on a grid): a node that hardly moves, or an instant near 0, has no scale of its own
+    ref = reference(spec, np.concatenate([ex.t, np.linspace(0.0, t_end, 201)]))
     assert ref is not None
-    X = ref[0]
+    X = ref[0][:, : len(ex.t)]
+    scale = max(np.max(np.abs(ref[0])), 1e-300)
     for i, name in enumerate(spec.names()):
-        scale = max(np.max(np.abs(X)), 1e-300)
+        assert np.max(np.abs(ex[f"{name}.x"] - ls[f"{name}.x"])) <= 1e-7 * scale, name
         assert np.max(np.abs(ex[f"{name}.x"] - X[i])) <= 1e-9 * scale, name
 
 
@@ -108,7 +109,7 @@ def test_default_path_is_right_or_says_why(spec, t_end, n_out):
     ref = reference(spec, res.t)
     assert ref is not None, "netsim solved a network whose balances are singular"
     X, _, dissipated, e0 = ref
-    scale = max(np.max(np.abs(X)), 1e-300)
+    scale = max(np.max(np.abs(X)), 1e-300)  # t_eval spans the run: its samples set the scale
     for i, name in enumerate(spec.names()):
         assert np.all(np.isfinite(res[f"{name}.x"]))
         assert np.max(np.abs(res[f"{name}.x"] - X[i])) <= 1e-6 * scale, name
