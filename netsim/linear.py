@@ -31,7 +31,7 @@ from netsim.reduce import ReducedODE
 KAPPA = 0.2  # |lambda| h of the fastest live mode: 31 samples a period of an oscillation
 TINY = 1e-16  # a mode below this fraction of its scale is dead: nothing can see it
 MIN_STEPS = 2000  # at least this many steps over a run (output resolution of crossings)
-MAX_POINTS = 2_000_000  # grid points; beyond, the run is refused (events sample 8 a step)
+MAX_POINTS = 500_000  # grid points; beyond, the run is refused (each event samples 8 a step)
 GAP_RTOL = 1e-9  # steps equal to this are one step (uniform grids differ by round-off only)
 
 _x, _w = np.polynomial.legendre.leggauss(6)

@@ -246,14 +246,12 @@ def _run_exact(ode, t_end, t_out, builtin, events) -> _Run:
             user[ev.name] = (times, dense(times))
     run = _Run(*_exact_outputs(ode, ls, flow, outputs, run_end), user=user)
     rows = _functionals(ode, ls, builtin)  # (event function rows, value rows)
-    if builtin:
-        C = np.vstack([np.vstack([g, g @ ls.Jh, val]) for g, val in rows])
-        samples = flow.step_values(C)
-        for k, ev in enumerate(builtin):
-            g, dg, val = samples[3 * k : 3 * k + 3]
-            times, values = _roots_in_steps(flow, g, dg, val, ev.direction)
-            keep = times <= run_end
-            _store(run, ev, times[keep], values[keep], flow, rows[k][1], run_end)
+    for ev, (g_row, val_row) in zip(builtin, rows):
+        # one event at a time: its samples are 3 x 8 floats a step
+        g, dg, val = flow.step_values(np.vstack([g_row, g_row @ ls.Jh, val_row]))
+        times, values = _roots_in_steps(flow, g, dg, val, ev.direction)
+        keep = times <= run_end
+        _store(run, ev, times[keep], values[keep], flow, val_row, run_end)
     return run
 
 

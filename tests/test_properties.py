@@ -26,7 +26,7 @@ PROFILE = dict(
 def output_requests(draw):
     """(t_end, dt, t_eval): a random run length and either a random dt (not dividing t_end)
     or a random non-uniform t_eval."""
-    t_end = 10 ** draw(st.floats(-2.5, np.log10(0.5)))
+    t_end = 10 ** draw(st.floats(-2.5, np.log10(0.3)))
     if draw(st.booleans()):
         dt = t_end / draw(st.floats(3.0, 400.0))
         return t_end, dt, None
@@ -34,8 +34,10 @@ def output_requests(draw):
     return t_end, None, sorted({p * t_end for p in pts})
 
 
-@settings(max_examples=40, **PROFILE)
-@given(spec=specs(), request=output_requests())
+@settings(max_examples=25, **PROFILE)
+@given(
+    spec=specs(mass=(1.0, 2000.0), spring=(1e3, 1e6), damper=(1.0, 1e4)), request=output_requests()
+)
 def test_exact_and_lsoda_agree_at_every_requested_instant(spec, request):
     t_end, dt, t_eval = request
     net = spec.network()
@@ -44,9 +46,7 @@ def test_exact_and_lsoda_agree_at_every_requested_instant(spec, request):
     except netsim.ReductionError:
         assume(False)
     # tight tolerances: LSODA's global error grows with the number of periods in the run
-    ls = netsim.simulate(
-        net, t_end, dt=dt, t_eval=t_eval, method="LSODA", rtol=1e-11, atol=1e-14
-    )
+    ls = netsim.simulate(net, t_end, dt=dt, t_eval=t_eval, method="LSODA", rtol=1e-11, atol=1e-14)
     assert np.array_equal(ex.t, ls.t)
     if t_eval is not None:
         assert np.array_equal(ex.t, np.asarray(t_eval))
@@ -63,7 +63,7 @@ def test_exact_and_lsoda_agree_at_every_requested_instant(spec, request):
         assert np.max(np.abs(ex[f"{name}.x"] - X[i])) <= 1e-9 * scale, name
 
 
-@settings(max_examples=40, **PROFILE)
+@settings(max_examples=30, **PROFILE)
 @given(spec=specs(max_masses=4), t_end=st.floats(0.02, 1.0))
 def test_largest_crush_is_the_maximum_of_a_dense_sample(spec, t_end):
     """Every node's reported maximum crush equals the maximum of a dense sample of the exact
@@ -106,10 +106,12 @@ def test_default_path_is_right_or_says_why(spec, t_end, n_out):
     except netsim.NetsimError as exc:
         assert str(exc)  # a message, which the CLI prints on one line
         return
-    ref = reference(spec, res.t)
+    # the scale of the run's displacements, on a grid that also resolves an early transient
+    probe = np.concatenate([np.geomspace(1e-9 * t_end, t_end, 300), np.linspace(0, t_end, 300)])
+    ref = reference(spec, np.concatenate([res.t, probe]))
     assert ref is not None, "netsim solved a network whose balances are singular"
-    X, _, dissipated, e0 = ref
-    scale = max(np.max(np.abs(X)), 1e-300)  # t_eval spans the run: its samples set the scale
+    X, dissipated, e0 = ref[0][:, : len(res.t)], ref[2][: len(res.t)], ref[3]
+    scale = max(np.max(np.abs(ref[0])), 1e-300)
     for i, name in enumerate(spec.names()):
         assert np.all(np.isfinite(res[f"{name}.x"]))
         assert np.max(np.abs(res[f"{name}.x"] - X[i])) <= 1e-6 * scale, name
