@@ -296,31 +296,99 @@ def cmd_pulse(args: argparse.Namespace) -> int:
 
 
 # -- fit -----------------------------------------------------------------------------------------
+def _fit_progress(label: str):
+    """A tqdm counter of a fit's evaluations, iterations and best cost on a terminal; nothing
+    when stderr is piped."""
+    if not sys.stderr.isatty():
+        return None, lambda: None
+    from tqdm import tqdm
+
+    bar = tqdm(desc=f"fitting {label}", unit=" runs", leave=False, file=sys.stderr)
+
+    def update(evaluations: int, iterations: int, cost: float) -> None:
+        bar.update(evaluations - bar.n)
+        bar.set_postfix_str(f"iteration {iterations}, cost {cost:.4g}", refresh=False)
+
+    return update, bar.close
+
+
+def _fit_options(args: argparse.Namespace) -> dict:
+    """Keyword arguments of netsim.fit.fit from --max-nfev, --rtol, --atol."""
+    return {"max_nfev": args.max_nfev, "rtol": args.rtol, "atol": args.atol}
+
+
+def _data_source(args: argparse.Namespace, pulse) -> dict:
+    """What a fitted file records about its data: file, channel, filter."""
+    if args.cfc is not None:
+        filt = f"CFC {args.cfc} ({args.standard})"
+    elif args.butter:
+        filt = f"Butterworth {args.butter} (order, Hz), zero phase"
+    else:
+        filt = "none"
+    return {"data": str(args.data), "channel": str(pulse.channel), "filter": filt}
+
+
+def _run_fit(model, data, params, args, pulse, mass, target: str = "x", node=None):
+    from netsim.fit import fit
+
+    update, close = _fit_progress(model.spec.name)
+    try:
+        return fit(
+            model,
+            data,
+            params,
+            target,
+            node,
+            mass=mass,
+            source=_data_source(args, pulse),
+            progress=update,
+            **_fit_options(args),
+        )
+    finally:
+        close()
+
+
 def cmd_fit(args: argparse.Namespace) -> int:
     from netsim import spec
-    from netsim.fit import fit
+    from netsim.fit import FitError
 
     out = args.out or f"{Path(args.model).stem}-fitted.yaml"
     _check_output(out, args.force)
     model = spec.load(args.model)
     pulse, data = load_analysis(args)
     params = [p.strip() for p in args.params.split(",")] if args.params else None
-    result = fit(model, data, params, args.target, args.node, mass=_test_mass(args, pulse))
+    mass = _test_mass(args, pulse)
+    try:
+        result = _run_fit(model, data, params, args, pulse, mass, args.target, args.node)
+    except FitError as exc:  # the fit ran but means nothing: a failure, not a usage error
+        print(f"netsim: error: {exc}", file=sys.stderr)
+        return 1
     _write_atomic(out, lambda p: Path(p).write_text(result.model.to_yaml()))
     if args.json:
         print(json.dumps({**result.as_dict(), "v0": data.v0, "out": out}, indent=2))
+        for w in result.warnings:
+            print(f"netsim: warning: {w}", file=sys.stderr)
     else:
+        held = f"V0 {data.v0:.4g} m/s held" + (f", mass {mass:.6g} kg" if mass else "")
         print(
             f"{model.spec.name} fitted to {args.data} (target {args.target}, node "
-            f"{result.node}, V0 {data.v0:.4g} m/s held, window 0-{result.window[1] * 1e3:.1f} ms)"
+            f"{result.node}, {held}, window 0-{result.window[1] * 1e3:.1f} ms)"
         )
         for name, value in result.values.items():
             err = result.stderr[name]
-            print(f"  {name:<28}{value:>14.6g} +- {err:<10.3g} (start {result.initial[name]:.6g})")
+            flag = "" if result.identifiable[name] else "  (not identifiable)"
+            flag += "  (at bound)" if result.at_bound[name] else ""
+            print(
+                f"  {name:<28}{value:>14.6g} +- {err:<10.3g} (start {result.initial[name]:.6g})"
+                + flag
+            )
         print(
             f"  rms crush error {result.rms_crush * 1e3:.2f} mm, rms acceleration error "
-            f"{result.rms_accel / 9.80665:.2f} g"
+            f"{result.rms_accel / 9.80665:.2f} g; {result.evaluations} runs, "
+            f"{result.iterations} iterations ({result.method})"
         )
+        for w in result.warnings:
+            print(f"warning: {w}")
         print(f"wrote {out}")
     return 0
 
@@ -338,15 +406,17 @@ def cmd_compare(args: argparse.Namespace) -> int:
     import numpy as np
 
     from netsim import spec
+    from netsim.assemble import assemble
     from netsim.compare import compare_one
-    from netsim.fit import fit
+    from netsim.fit import FitError, auto_method
+    from netsim.reduce import reduce
     from netsim.solve import simulate
 
     _check_output(args.plot, args.force)
     pulse, data = load_analysis(args)
     t_end = data.t_separation if np.isfinite(data.t_separation) else 2 * data.t_max_crush
     mass = _test_mass(args, pulse)
-    rows, curves = [], []
+    rows, curves, failed, warned = [], [], [], []
     for path in args.models:
         model = spec.load(path)
         if args.no_fit:
@@ -354,16 +424,27 @@ def cmd_compare(args: argparse.Namespace) -> int:
             node = max(
                 (n for n in net.nodes if net.nodes[n].mass > 0), key=lambda n: net.nodes[n].mass
             )
-            res, fitted = simulate(net, float(data.t[-1]), t_eval=data.t[data.t >= 0]), {}
+            fitted = {}
         else:
-            fr = fit(model, data, None, "x", mass=mass)
-            node, fitted = fr.node, fr.values
-            res = simulate(
-                fr.model.network(),
-                float(data.t[-1]),
-                t_eval=data.t[data.t >= 0],
-                max_crush_of=[node],
-            )
+            try:
+                fr = _run_fit(model, data, None, args, pulse, mass)
+            except FitError as exc:  # one model's fit failing leaves the others' ranking
+                failed.append({"model": model.spec.name, "error": str(exc)})
+                continue
+            net, node, fitted = fr.model.network(), fr.node, fr.values
+            warned += [f"{model.spec.name}: {w}" for w in fr.warnings]
+        settings = model.run_settings()
+        ode = reduce(assemble(net))
+        method = auto_method(ode) if settings["method"] == "auto" else settings["method"]
+        res = simulate(
+            ode,
+            float(data.t[-1]),
+            t_eval=data.t[data.t >= 0],
+            max_crush_of=[node],
+            method=method,
+            rtol=settings["rtol"],
+            atol=settings["atol"],
+        )
         rows.append(compare_one(model.spec.name, res, node, data, t_end, fitted))
         curves.append((model.spec.name, res, node))
     order = sorted(range(len(rows)), key=lambda i: -rows[i].score)
@@ -375,6 +456,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
                     "v0": data.v0,
                     "window": [0.0, t_end],
                     "ranking": [rows[i].as_dict() for i in order],
+                    "failed": failed,
+                    "warnings": warned,
                 },
                 indent=2,
             )
@@ -398,12 +481,42 @@ def cmd_compare(args: argparse.Namespace) -> int:
                 f"{r.t_max_crush_error * 1e3:>10.1f}{r.rms_crush * 1e3:>11.1f}"
                 f"{r.rebound_error:>11.3f}"
             )
-    if args.plot:
+        for f in failed:
+            print(f"-    {f['model']:<22}fit failed: {f['error']}")
+        for w in warned:
+            print(f"warning: {w}")
+    if args.json:
+        for w in warned:
+            print(f"netsim: warning: {w}", file=sys.stderr)
+    for f in failed:
+        print(f"netsim: error: {f['model']}: {f['error']}", file=sys.stderr)
+    if args.plot and curves:
         from netsim.plot import plot_comparison
 
         _write_atomic(args.plot, lambda p: plot_comparison(data, curves, t_end, p))
         print(f"wrote {args.plot}", file=sys.stderr if args.json else sys.stdout)
-    return 0
+    return 1 if failed else 0
+
+
+def add_fit_options(p: argparse.ArgumentParser) -> None:
+    from netsim.fit import FIT_ATOL, FIT_RTOL
+
+    p.add_argument(
+        "--max-nfev",
+        type=int,
+        help="stop the fit after this many residual evaluations (default 100 per parameter; "
+        "each iteration adds one run per parameter for the Jacobian)",
+    )
+    p.add_argument(
+        "--rtol",
+        type=float,
+        help=f"relative tolerance of the fit's simulations (default {FIT_RTOL:g})",
+    )
+    p.add_argument(
+        "--atol",
+        type=float,
+        help=f"absolute tolerance of the fit's simulations, m and m/s (default {FIT_ATOL:g})",
+    )
 
 
 # -- entry point ----------------------------------------------------------------------------------
@@ -465,6 +578,7 @@ def build_parser() -> argparse.ArgumentParser:
     fi.add_argument("--out", help="fitted model file (default: MODEL-fitted.yaml here)")
     fi.add_argument("--mass", help="test mass (default: the file header's; models are rescaled)")
     fi.add_argument("--model-mass", action="store_true", help="keep the model's own masses")
+    add_fit_options(fi)
     fi.add_argument("--json", action="store_true")
     fi.add_argument("--force", action="store_true")
     fi.set_defaults(func=cmd_fit)
@@ -476,6 +590,7 @@ def build_parser() -> argparse.ArgumentParser:
     co.add_argument("--no-fit", action="store_true", help="compare the models as they are")
     co.add_argument("--mass", help="test mass (default: the file header's; models are rescaled)")
     co.add_argument("--model-mass", action="store_true", help="keep the models' own masses")
+    add_fit_options(co)
     co.add_argument("--plot", help="overlay figure of crush and acceleration (paper's Fig. 18)")
     co.add_argument("--json", action="store_true")
     co.add_argument("--force", action="store_true")

@@ -119,6 +119,14 @@ def _model_class(union: tuple) -> type[BaseModel]:
         nodes=(dict[str, NodeSpec], Field(description="nodes by name")),
         elements=(dict[str, element], Field(default_factory=dict, description="elements by name")),
         simulate=(SimulateSpec, Field(description="run settings")),
+        fitted=(
+            dict[str, Any] | None,
+            Field(
+                None,
+                description="provenance written by 'netsim fit': the data, channel, filter, "
+                "window, target, standard errors and rms errors (SI); not read by simulate",
+            ),
+        ),
     )
 
 
