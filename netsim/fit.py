@@ -49,21 +49,21 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg
-from scipy.integrate import solve_ivp
-from scipy.optimize import least_squares
 
 from netsim.assemble import assemble
 from netsim.elements import element_types
 from netsim.errors import NetsimError
 from netsim.linear import is_lti
-from netsim.pulse.metrics import Analysis
 from netsim.reduce import ReducedODE, reduce
 from netsim.solve import AUTO_DENSE_LIMIT, DIVERGED, METHODS
-from netsim.spec import Model, from_dict
-from netsim.units import registry
+
+if TYPE_CHECKING:  # the CLI's parser reads this module's defaults: keep its import light
+    from netsim.pulse.metrics import Analysis
+    from netsim.spec import Model
 
 SPAN = 6.0
 FIT_RTOL = 1e-7  # default tolerances of the fit's integrations (positions [m], velocities [m/s])
@@ -163,6 +163,8 @@ def current_value(model: Model, name: str) -> float:
         try:
             return float(raw)
         except ValueError:
+            from netsim.units import registry
+
             return float(registry().Quantity(raw).to_base_units().magnitude)
     parts = name.split(".")
     net = model.network()
@@ -295,6 +297,8 @@ def _propagate_exact(ode: ReducedODE, t: np.ndarray) -> tuple[np.ndarray, np.nda
 
 def _integrate(ode: ReducedODE, t: np.ndarray, method: str, rtol: float, atol: float):
     """States (n_y, k) at ``t`` by solve_ivp, the energy quadratures left out (zero rows)."""
+    from scipy.integrate import solve_ivp
+
     nk = ode.n_motion + ode.nz
     pad = np.zeros(len(ode.y0) - nk)
     calls = [0]
@@ -505,6 +509,10 @@ def fit(
 
     Raises NetsimError for bad requests and FitError when the fit has no meaningful result.
     """
+    from scipy.optimize import least_squares
+
+    from netsim.spec import from_dict
+
     if target not in ("x", "a", "both"):
         raise NetsimError(f"--target {target}: choose x, a or both")
     rtol = FIT_RTOL if rtol is None else rtol

@@ -88,3 +88,17 @@ def test_compare_ranks_models(tmp_path, capsys):
         "iso18571_accel",
     } <= set(best)
     assert fig.stat().st_size > 20_000
+
+
+def test_compare_passes_max_nfev_rtol_atol_to_its_fits(capsys):
+    pulse = ROOT / "data" / "synthetic" / "maxwell-pole.csv"
+    args = ["compare", str(pulse), str(ROOT / "models" / "elastoplastic.yaml"), "--cfc", "180"]
+    args += ["--max-nfev", "1", "--rtol", "1e-6", "--atol", "1e-9", "--json"]
+    assert main(args) == 0
+    captured = capsys.readouterr()
+    report = json.loads(captured.out)
+    assert [r["model"] for r in report["ranking"]] == ["elastoplastic"]
+    assert any("elastoplastic: the fit stopped at --max-nfev 1" in w for w in report["warnings"])
+    assert "netsim: warning: elastoplastic:" in captured.err
+    assert main([*args[:5], "--rtol", "-1"]) == 2
+    assert "--rtol must be a positive number" in capsys.readouterr().err
