@@ -304,10 +304,16 @@ def _fit_progress(label: str):
     from tqdm import tqdm
 
     bar = tqdm(desc=f"fitting {label}", unit=" runs", leave=False, file=sys.stderr)
+    shown = [-1]
 
     def update(evaluations: int, iterations: int, cost: float) -> None:
         bar.update(evaluations - bar.n)
+        # every iteration is drawn (each costs a Jacobian's worth of runs); runs in between
+        # are drawn at tqdm's own pace
         bar.set_postfix_str(f"iteration {iterations}, cost {cost:.4g}", refresh=False)
+        if iterations != shown[0]:
+            shown[0] = iterations
+            bar.refresh()
 
     return update, bar.close
 
