@@ -37,7 +37,8 @@ independent residuals, so they are optimistic for smooth crush curves.
 * a record that ends before the maximum crush (the velocity never reaches zero): the window of
   the fit (contact to separation) does not exist, and the loading phase alone leaves a damper or a
   yield force undetermined (a 9 ms record gave c = 7.9e6 +- 9.4e9 N s/m);
-* an optimum on the penalty for failed evaluations, or next to it on both sides;
+* an optimum on the penalty for failed evaluations, or against it (a failed run within the
+  central-difference step: the data pull the parameters where the model cannot run);
 * a parameter with an infinite standard error (the residual does not depend on it).
 
 **What is a result with a warning** (``FitResult.warnings``, per-parameter ``at_bound`` and
@@ -72,7 +73,6 @@ EXACT_NOISE = 1e-13  # relative accuracy of one exact propagation over a record
 PENALTY = 1e3  # scaled residual of a failed evaluation; a good fit's are O(0.01)
 RHS_BUDGET = 200_000  # right-hand sides per evaluation; a normal one needs about 1e3
 CORR_LIMIT = 0.99
-G = 9.80665
 
 
 class FitError(NetsimError):
@@ -395,7 +395,7 @@ class _Objective:
         self.scale_a = max(float(np.max(np.abs(a_obs))), 1e-9)
         self.size = len(x_obs) * (2 if target == "both" else 1)
         self.step, self.progress = step, progress
-        self.evaluations = self.iterations = self.failures = 0
+        self.evaluations = self.iterations = 0
         self.last_failure = ""
         self.best = np.inf
         self._last: tuple[bytes, np.ndarray, bool] | None = None
@@ -415,7 +415,6 @@ class _Objective:
                 parts.append((a - self.a_obs) / self.scale_a)
             r, ok = np.concatenate(parts), True
         except _Failed as exc:
-            self.failures += 1
             self.last_failure = str(exc)
             r, ok = np.full(self.size, PENALTY), False
         self._last = (key, r, ok)
@@ -466,15 +465,14 @@ class _Objective:
         return J
 
 
-def _covariance(J: np.ndarray, r: np.ndarray, n: int, floor: float) -> np.ndarray:
-    """Covariance of the log-parameters by the pseudo-inverse of ``J``; a direction whose
-    singular value is below ``floor`` (the Jacobian's own error) is unresolved: inf."""
-    dof = max(len(r) - n, 1)
-    s2 = float(r @ r) / dof
+def _covariance(J: np.ndarray, floor: float) -> np.ndarray:
+    """(J^T J)^-1 by the pseudo-inverse of ``J``, the covariance of the log-parameters per unit
+    residual variance; a direction whose singular value is below ``floor`` (the Jacobian's own
+    error) is unresolved: its parameters get infinite variance."""
     _, S, Vt = np.linalg.svd(J, full_matrices=False)
     floor = max(floor, (S.max() if len(S) else 0.0) * max(J.shape) * np.finfo(float).eps)
     good = S > floor
-    cov = (Vt[good].T / S[good] ** 2) @ Vt[good] * s2
+    cov = (Vt[good].T / S[good] ** 2) @ Vt[good]
     unresolved = np.any(np.abs(Vt[~good]) > 1e-3, axis=0)
     cov[unresolved, :] = np.inf
     cov[:, unresolved] = np.inf
@@ -597,20 +595,22 @@ def fit(
     if not ok:
         raise FitError(
             "the fit ended on parameter values where the model cannot be simulated "
-            f"({obj.last_failure}); try other starting values, fewer --params or --target x"
+            f"({obj.last_failure}); try other starting values or fewer --params"
         )
     h = float(np.clip(noise ** (1 / 3), 1e-5, 1e-1))
     J = obj.central_jac(theta, h, params)
     # The central difference's error per entry, h^2 truncation + noise / h, is about
     # noise^(2/3) for scaled residuals of order one; over len(r) samples a singular value
     # below sqrt(len(r)) times that is indistinguishable from zero.
-    cov = _covariance(J, r, len(params), np.sqrt(len(r)) * noise ** (2 / 3))
-    se_log = np.sqrt(np.abs(np.diag(cov)))
+    floor = np.sqrt(len(r)) * noise ** (2 / 3)
+    cov = _covariance(J, floor)
+    s2 = float(r @ r) / max(len(r) - len(params), 1)  # residual variance
+    unit = np.sqrt(np.abs(np.diag(cov)))
+    se_log = np.sqrt(s2) * unit
     values = {p: float(np.exp(v)) for p, v in zip(params, theta)}
     stderr = {p: values[p] * float(e) for p, e in zip(params, se_log)}
     infinite = [p for p in params if not np.isfinite(stderr[p])]
     if infinite:
-        floor = np.sqrt(len(r)) * noise ** (2 / 3)
         flat = [p for p in infinite if np.linalg.norm(J[:, params.index(p)]) <= floor]
         what = (
             f"the simulated {'crush' if target == 'x' else 'response'} does not depend on "
@@ -623,8 +623,7 @@ def fit(
             f"the fitted values {what}; start from other values, or leave "
             f"{'it' if len(infinite) == 1 else 'some'} out of --params"
         )
-    with np.errstate(invalid="ignore", divide="ignore"):
-        corr = cov / np.outer(se_log, se_log)
+    corr = cov / np.outer(unit, unit)  # s^2 cancels: defined for a perfect fit too
     warnings: list[str] = []
     at_bound, identifiable, correlation = {}, {}, {}
     for j, p in enumerate(params):
@@ -644,7 +643,8 @@ def fit(
         if stderr[p] > values[p]:
             warnings.append(
                 f"{p} is not identifiable: its standard error {stderr[p]:.3g} exceeds its value "
-                f"{values[p]:.6g}; hold it (leave it out of --params) or use --target both"
+                f"{values[p]:.6g}; hold it (leave it out of --params) or fit the acceleration "
+                "too (--target both)"
             )
         for q in strong:
             if params.index(q) > j:
