@@ -56,6 +56,7 @@ import numpy as np
 import scipy.linalg
 
 from netsim.assemble import assemble
+from netsim.blas import one_blas_thread
 from netsim.elements import element_types
 from netsim.errors import NetsimError
 from netsim.linear import is_lti
@@ -479,6 +480,7 @@ def _covariance(J: np.ndarray, floor: float) -> np.ndarray:
     return cov
 
 
+@one_blas_thread
 def fit(
     model: Model,
     data: Analysis,

@@ -30,6 +30,7 @@ import numpy as np
 
 from netsim import sizes
 from netsim.assemble import assemble
+from netsim.blas import one_blas_thread
 from netsim.errors import AccuracyError, NetsimError, SolverError
 from netsim.events import CrushHistory, CrushPeak, Rebound, brackets, illinois, locate_user
 from netsim.linear import BARY, MIN_STEPS, NODES, ExactFlow, is_lti, linear_system
@@ -109,6 +110,7 @@ def output_times(t_end: float, dt: float | None, t_eval: Sequence[float] | None)
     return t
 
 
+@one_blas_thread
 def simulate(
     model: Network | ReducedODE,
     t_end: float,
