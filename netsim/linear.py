@@ -64,12 +64,19 @@ def modes(ode: ReducedODE) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass
 class LinearSystem:
-    """``w' = Jh w`` with ``w = [s, 1]``; node positions ``Cx w`` [m]; powers ``w^T Q w`` [W]."""
+    """``w' = Jh w`` with ``w = [s, 1]``; node positions ``Cx w`` [m].
+
+    The powers (dissipated, and of sources) [W] are quadratic forms ``q^T P q`` of the node
+    quantities ``q = G w = [x, v, 1]`` (free nodes), not of the state: node velocities are
+    physical values of one scale, while a state's unit vector can mean a velocity of 1e8 m/s
+    in a stiff mode, whose square would drown the form's small entries in round-off.
+    """
 
     Jh: np.ndarray
     Cx: np.ndarray  # (n_nodes, n + 1)
-    Qd: np.ndarray  # dissipated power form
-    Qs: np.ndarray  # power of sources form
+    G: np.ndarray  # (2 n_free + 1, n + 1)
+    Pd: np.ndarray  # dissipated power form on q
+    Ps: np.ndarray  # power of sources form on q
 
     @property
     def Cv(self) -> np.ndarray:
@@ -78,6 +85,11 @@ class LinearSystem:
     @property
     def Ca(self) -> np.ndarray:
         return self.Cx @ self.Jh @ self.Jh
+
+    def powers(self, W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(dissipated power, power of sources) [W] at states W (columns)."""
+        q = self.G @ W
+        return np.sum(q * (self.Pd @ q), axis=0), np.sum(q * (self.Ps @ q), axis=0)
 
 
 def linear_system(ode: ReducedODE) -> LinearSystem:
@@ -93,34 +105,48 @@ def linear_system(ode: ReducedODE) -> LinearSystem:
     x = ode.complete(np.zeros(n + 1), Y)[0]
     Cx = x - x[:, n : n + 1]
     Cx[:, n] = x[:, n]
-    Qd, Qs = _power_forms(ode, Cx, Jh)
-    return LinearSystem(Jh, Cx, Qd, Qs)
+    free = np.flatnonzero(~ode.dae.fixed)
+    G = np.vstack([Cx[free], (Cx @ Jh)[free], np.eye(n + 1)[n]])
+    Pd, Ps = _power_forms(ode, free)
+    return LinearSystem(Jh, Cx, G, Pd, Ps)
 
 
-def _power_forms(ode: ReducedODE, Cx: np.ndarray, Jh: np.ndarray):
-    """Q with p(w) = w^T Q w, from p at 0, +e_i, -e_i, e_i + e_j (exact: p is quadratic)."""
-    n = Jh.shape[0] - 1
-    eye = np.eye(n)
-    iu, ju = np.triu_indices(n, 1)
-    S = np.hstack([np.zeros((n, 1)), eye, -eye, eye[:, iu] + eye[:, ju]])
-    W = np.vstack([S, np.ones((1, S.shape[1]))])
-    t = np.zeros(S.shape[1])
-    x, v = Cx @ W, Cx @ Jh @ W
+def _power_forms(ode: ReducedODE, free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """P with p(q) = q^T P q for q = [x_free, v_free, 1], by polarisation: p at 0, +-e_i and
+    e_i + e_j (exact: p is quadratic).  An element's power depends on its own nodes only, so
+    only pairs of variables of nodes that share an element are probed."""
+    dae = ode.dae
+    nf = len(free)
+    m = 2 * nf
+    slot = np.full(dae.n_nodes, -1)
+    slot[free] = np.arange(nf)
+    pairs = set()
+    for g in dae.groups:
+        for nodes in g.nodes:
+            own = [int(slot[i]) for i in nodes if slot[i] >= 0]
+            var = own + [k + nf for k in own]
+            pairs.update((a, b) for a in var for b in var if a < b)
+    iu, ju = (np.array(c, dtype=np.int64) for c in zip(*sorted(pairs))) if pairs else (
+        np.zeros(0, dtype=np.int64),
+        np.zeros(0, dtype=np.int64),
+    )
+    eye = np.eye(m)
+    Q = np.hstack([np.zeros((m, 1)), eye, -eye, eye[:, iu] + eye[:, ju]])
+    k = Q.shape[1]
+    x = np.repeat(dae.x0[:, None], k, axis=1)
+    v = np.zeros((dae.n_nodes, k))
+    x[free], v[free] = Q[:nf], Q[nf:]
     forms = []
-    for p in ode.dae.powers(x, v, np.zeros((0, S.shape[1])), t):
-        p = np.asarray(p, dtype=float) * np.ones(S.shape[1])
-        p0, pp, pm, pij = p[0], p[1 : n + 1], p[n + 1 : 2 * n + 1], p[2 * n + 1 :]
-        A = np.diag((pp + pm) / 2 - p0)
-        g = (pp - pm) / 4
-        if len(iu):
-            a_ij = (pij - pp[iu] - pp[ju] + p0) / 2
-            A[iu, ju] = a_ij
-            A[ju, iu] = a_ij
-        Q = np.zeros((n + 1, n + 1))
-        Q[:n, :n] = A
-        Q[:n, n] = Q[n, :n] = g
-        Q[n, n] = p0
-        forms.append(Q)
+    for p in dae.powers(x, v, np.zeros((0, k)), np.zeros(k)):
+        p = np.asarray(p, dtype=float) * np.ones(k)
+        p0, pp, pm, pij = p[0], p[1 : m + 1], p[m + 1 : 2 * m + 1], p[2 * m + 1 :]
+        P = np.zeros((m + 1, m + 1))
+        P[np.arange(m), np.arange(m)] = (pp + pm) / 2 - p0
+        P[:m, m] = P[m, :m] = (pp - pm) / 4
+        P[m, m] = p0
+        a_ij = (pij - pp[iu] - pp[ju] + p0) / 2
+        P[iu, ju] = P[ju, iu] = a_ij
+        forms.append(P)
     return forms[0], forms[1]
 
 
@@ -235,10 +261,8 @@ class ExactFlow:
             sel = np.flatnonzero(self.group == g)
             Ws = self.W[:, sel]
             for j, wt in enumerate(GL_WEIGHTS):
-                Y = props[j + 1] @ Ws
-                for row, Q in enumerate((self.ls.Qd, self.ls.Qs)):
-                    if Q.any():
-                        inc[row, sel] += (wt * self.h[g]) * np.sum(Y * (Q @ Y), axis=0)
+                pd, ps = self.ls.powers(props[j + 1] @ Ws)
+                inc[:, sel] += (wt * self.h[g]) * np.vstack([pd, ps])
         return np.hstack([np.zeros((2, 1)), np.cumsum(inc, axis=1)])
 
     def at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -260,7 +284,7 @@ def _energy_over(ls: LinearSystem, w: np.ndarray, tau: float) -> np.ndarray:
     out = np.zeros(2)
     for c, wt in zip(GL_NODES, GL_WEIGHTS):
         y = scipy.linalg.expm(ls.Jh * (c * tau)) @ w
-        out += wt * tau * np.array([y @ ls.Qd @ y, y @ ls.Qs @ y])
+        out += wt * tau * np.concatenate(ls.powers(y[:, None]))
     return out
 
 

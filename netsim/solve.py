@@ -8,7 +8,8 @@ positions [m], velocities [m/s] and energies [J] alike).  ``auto`` picks
   whatever the stiffness;
 * ``LSODA`` through ``solve_ivp`` for any other network of up to ``AUTO_DENSE_LIMIT`` states: it
   switches by itself between a non-stiff Adams method and a stiff BDF method (given the
-  analytic Jacobian), so stiff nonlinear networks need no choice either;
+  analytic Jacobian), so stiff nonlinear networks need no choice either; ``RK45`` when elements
+  have internal states (non-smooth laws such as yield, where LSODA can stall);
 * ``BDF`` through ``solve_ivp`` with the analytic *sparse* Jacobian for larger networks
   (LSODA takes only dense Jacobians).
 
@@ -47,6 +48,7 @@ STEPPER_ENERGY_FACTOR = 100.0
 DIVERGED = 1e30  # no lumped crash model moves 1e30 m: past this the run has blown up
 METHODS = ("auto", "exact", "LSODA", "BDF", "Radau", "RK45", "RK23", "DOP853")
 SUBSAMPLES = 4  # event samples per time step of a solve_ivp run
+MAX_RHS_CALLS = 5_000_000  # right-hand sides of one run: beyond, the solver has stalled
 
 
 @dataclass
@@ -357,10 +359,18 @@ def _run_ivp(ode, t_end, t_out, method, rtol, atol, builtin, events, progress) -
         else:
             options["jac"] = ode.jac
     diverged: list[float] = []
+    calls = [0]
 
     def fun(t, y):
         if diverged:
             return np.zeros_like(y)
+        calls[0] += 1
+        if calls[0] > MAX_RHS_CALLS:  # a stalled solver: raising ends even LSODA's loop
+            raise SolverError(
+                f"the solver ({method}) made {MAX_RHS_CALLS:,} evaluations and reached only "
+                f"t = {t:.6g} s; try another --method (RK45 for non-smooth laws, Radau for "
+                "stiff networks) or looser --rtol/--atol"
+            )
         dy = ode.rhs(t, y)
         # A diverging run can stall LSODA inside its Fortran loop (an exception raised here
         # does not reach it): freeze the state instead, and report once solve_ivp returns.
@@ -528,7 +538,9 @@ def _auto_method(ode: ReducedODE) -> str:
         return "exact"
     if len(ode.y0) > AUTO_DENSE_LIMIT:
         return "BDF"
-    return "LSODA"
+    # internal states (the elasto-plastic yield switch) are non-smooth: LSODA can stall at the
+    # switch for good (about one (k, F_y) pair in five), an explicit Runge-Kutta method steps it
+    return "RK45" if ode.nz else "LSODA"
 
 
 def _wrap(ode: ReducedODE, ev: Event):

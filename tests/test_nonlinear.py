@@ -53,7 +53,7 @@ def test_elastoplastic_behind_a_zero_mass_joint():
         .add("s", "elastoplastic-spring", "joint", "pole", k=K, F_y=FY)
     )
     res = netsim.simulate(net, 0.3, dt=1e-4)
-    assert res.info["method"] == "LSODA"
+    assert res.info["method"] == "RK45"  # auto: explicit RK for a non-smooth law
     assert res.energy_balance_error < 1e-6
     # the joint's balance: damper force equals spring force at every instant
     assert np.max(np.abs(res["c.f"] - res["s.f"])) < 1e-6 * FY
