@@ -76,6 +76,13 @@ def _check_output(
         raise NetsimError(f"cannot write {label}: folder '{folder}' does not exist")
     if not os.access(folder, os.W_OK | os.X_OK):
         raise NetsimError(f"cannot write {label}: no permission to write in folder '{folder}'")
+    # permissions do not tell everything (root, read-only mounts, /proc): try it
+    try:
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=f".{p.name}.", suffix=".probe")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise NetsimError(f"cannot write {label}: {exc.strerror}") from None
 
 
 def _file_kind(mode: int) -> str:

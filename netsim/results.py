@@ -45,9 +45,10 @@ class Snapshot:
             return
         close = difflib.get_close_matches(target, [*ode.dae.node_names, *idx], n=1)
         hint = f"did you mean '{close[0]}'? " if close else ""
+        two = [n for n, (g, _) in idx.items() if g.nodes.shape[1] == 2]
         raise NetsimError(
             f"max crush of '{target}': no such node or two-node element ({hint}"
-            f"nodes: {', '.join(ode.dae.node_names)})"
+            f"nodes: {', '.join(ode.dae.node_names)}; elements: {', '.join(two) or 'none'})"
         )
 
     def _motion(self):

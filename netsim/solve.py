@@ -48,6 +48,7 @@ STEPPER_ENERGY_FACTOR = 100.0
 DIVERGED = 1e30  # no lumped crash model moves 1e30 m: past this the run has blown up
 METHODS = ("auto", "exact", "LSODA", "BDF", "Radau", "RK45", "RK23", "DOP853")
 SUBSAMPLES = 4  # event samples per time step of a solve_ivp run
+LOOSE_ENERGY = 1e-4  # an accepted result whose balance is worse than this gets a warning
 MAX_RHS_CALLS = 5_000_000  # right-hand sides of one run: beyond, the solver has stalled
 
 
@@ -137,9 +138,11 @@ def simulate(
     more than :data:`netsim.sizes.MAX_VALUES` values is refused before the run, unless
     ``max_rows`` allows that many rows.
     """
-    if not (isinstance(t_end, (int, float, np.floating)) and np.isfinite(t_end) and t_end > 0):
-        raise NetsimError(f"t_end must be a positive time in s, got {t_end}")
-    t_end = float(t_end)
+    t_end, dt = _seconds(t_end, "t_end"), None if dt is None else _seconds(dt, "dt")
+    if not (np.isfinite(t_end) and t_end > 0):
+        raise NetsimError(f"t_end must be a positive time, got {t_end:g} s")
+    if dt is not None and not (np.isfinite(dt) and dt > 0):
+        raise NetsimError(f"dt must be a positive time, got {dt:g} s")
     ode = model if isinstance(model, ReducedODE) else reduce(assemble(model))
     exact_rows = MIN_STEPS + 1 if method in ("auto", "exact") and is_lti(ode) else None
     size = sizes.estimate_output(ode, t_end, dt, t_eval, solver_rows=exact_rows)
@@ -199,6 +202,11 @@ def simulate(
         res = Results.from_run(ode, run, masses, **info)
         failure, crashed = _fails(res, m, rt, at), None
         if not failure:
+            if res.energy_balance_error > LOOSE_ENERGY:
+                res.info["warnings"].append(
+                    f"energy balance error {res.energy_balance_error:.1e}: the results are no "
+                    "more accurate than that; tighten --rtol/--atol"
+                )
             return res
     if crashed is not None:
         raise crashed
@@ -208,6 +216,18 @@ def simulate(
         else "check the model's parameters (a time constant far beyond the run's scale?)"
     )
     raise AccuracyError(f"the result failed its checks: {failure}; {hint}")
+
+
+def _seconds(value, name: str) -> float:
+    """A time [s]: a number, or a quantity string such as '300 ms' (the API takes units)."""
+    from netsim.units import to_si
+
+    try:
+        return to_si(value, "s")
+    except NetsimError as exc:
+        raise NetsimError(f"{name}: {exc.message}") from None
+    except (TypeError, ValueError):
+        raise NetsimError(f"{name} must be a time in s, got {value!r}") from None
 
 
 def _fails(res: Results, method: str, rtol: float, atol: float) -> str:

@@ -452,3 +452,31 @@ def test_source_on_an_algebraic_node_does_its_work(method):
     assert x_j[0] == pytest.approx(5e3 / 3e5)  # the joint starts where its balance puts it
     assert res.energy["source_work"] == pytest.approx(5e3 * (x_j - x_j[0]), rel=1e-7, abs=1e-9)
     assert res.energy_balance_error < 1e-7
+
+
+# -- found by trying the fixes as a new user ---------------------------------------------------
+
+
+def test_api_times_take_units_and_zero_dt_is_refused():
+    res = netsim.simulate(oscillator(), t_end="300 ms", dt="1 ms")
+    assert len(res.t) == 301 and res.t[-1] == pytest.approx(0.3)
+    with pytest.raises(netsim.NetsimError, match="dt must be a positive time, got 0 s"):
+        netsim.simulate(oscillator(), t_end=0.3, dt=0)
+    with pytest.raises(netsim.NetsimError, match="t_end: '0.3 kg' has units of kg"):
+        netsim.simulate(oscillator(), t_end="0.3 kg")
+
+
+def test_a_loose_result_is_flagged(tmp_path, capsys):
+    """RK23 at rtol 1e-2 on the two masses: 6 % energy error, within its bound, but said."""
+    res = netsim.simulate(two_in_a_row(), 0.3, dt=1e-4, method="RK23", rtol=1e-2, atol=1e-2)
+    assert res.energy_balance_error > 1e-2
+    assert any("no more accurate" in w for w in res.info["warnings"])
+
+
+def test_output_that_cannot_be_created_is_refused_before_the_run(capsys):
+    from pathlib import Path
+
+    model = Path(__file__).resolve().parents[1] / "models" / "maxwell.yaml"
+    assert main(["simulate", str(model), "--out", "/proc/netsim-test.csv"]) == 2
+    captured = capsys.readouterr()
+    assert "cannot write" in captured.err and captured.out == ""  # no table: nothing ran
