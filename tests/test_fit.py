@@ -366,7 +366,8 @@ def test_meaningless_fits_do_not_exit_0(tmp_path, capsys):
     out = tmp_path / "f.yaml"
     assert main(["fit", maxwell, "--data", str(short), "--out", str(out)]) == 1
     err = capsys.readouterr().err
-    assert "ends at 9.0 ms" in err and "maximum crush" in err and err.count("\n") == 1
+    assert "ends at 9.0 ms" in err and "maximum crush" in err
+    assert err.count("netsim: error") == 1 and "Traceback" not in err
     assert not out.exists()
     full = write_pulse(tmp_path / "p.csv", *spring_mass_pulse(1e6, 1200, 12, 0.12), 12, 1200)
     base = ["fit", maxwell, "--data", str(full), "--out", str(out)]

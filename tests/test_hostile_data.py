@@ -180,6 +180,7 @@ PULSES = [
 # The other readable files only differ from tab.csv in their format, and are shown to read
 # the same samples (test_awkward_formats_read_the_same_samples), so fit and compare on them
 # would repeat tab.csv's run.
+FIT_REFUSED = {"never-stops.csv", "absurd-rate.csv"}  # fit and compare: exit 1, said why
 CONTENT = {"tab.csv", "ms2-read-as-g.csv", "never-stops.csv", "absurd-rate.csv", "no-t0-sample.csv"}
 # read, but their figures or their contents call for a warning
 WARNS = {
@@ -198,14 +199,15 @@ def path_of(name: str, made: Path) -> Path:
 def test_pulse_readers(name, options, refusal, made, tmp_path):
     path = path_of(name, made)
     for command, argv in commands(path, *options, tmp=tmp_path).items():
-        if command != "pulse" and name == "no-t0-sample.csv":
-            continue  # the solver's t_eval defect: test_compare_on_a_pulse_without_t0
         simulates = command != "pulse" and refusal is None
         if simulates and name not in CONTENT:
             continue
         code, out, err = run(argv, traced=not simulates)
         if refusal is not None:
             assert code == 2 and refusal in err, (command, err)
+        elif name in FIT_REFUSED and command == "fit":
+            # a record that never reaches the maximum crush has no fit: exit 1, one line
+            assert code == 1 and err.count("netsim: error") == 1, (command, err)
         else:
             assert code == 0, (command, err)
         if name in WARNS:
