@@ -26,3 +26,15 @@ def maxwell(k: float, c: float, m: float, v: float) -> Network:
         .damper("c", "car", "joint", c)
         .spring("k", "joint", "pole", k)
     )
+
+
+def stiff_network() -> Network:
+    """A 1 g mass between 1e6 N/m springs next to an 873 kg car (a 7 kHz mode)."""
+    return (
+        Network("stiff")
+        .mass("car", 873.0, v0=9.86)
+        .mass("tiny", 1e-3)
+        .fixed("pole")
+        .spring("k1", "car", "tiny", 1e6)
+        .spring("k2", "tiny", "pole", 1e6)
+    )

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 import scipy.linalg
+from paper_networks import stiff_network
 
 import netsim
 
@@ -101,18 +102,6 @@ def test_linear_chain_matches_matrix_exponential(method):
         worst = max(worst, max(abs(res[f"m{i}.x"][k] - y[i]) for i in range(3)))
     scale = max(np.max(np.abs(res[f"m{i}.x"])) for i in range(3))
     assert worst / scale < 1e-6
-
-
-def stiff_network() -> netsim.Network:
-    """A 1 g mass between 1e6 N/m springs next to an 873 kg car (a 7 kHz mode)."""
-    return (
-        netsim.Network("stiff")
-        .mass("car", 873.0, v0=9.86)
-        .mass("tiny", 1e-3)
-        .fixed("pole")
-        .spring("k1", "car", "tiny", 1e6)
-        .spring("k2", "tiny", "pole", 1e6)
-    )
 
 
 def test_stiff_network_needs_no_method_choice():

@@ -7,7 +7,7 @@ import tracemalloc
 import numpy as np
 import pytest
 import scipy.linalg
-from paper_networks import maxwell
+from paper_networks import maxwell, stiff_network
 
 import netsim
 from netsim.cli import main
@@ -47,17 +47,6 @@ def test_t_eval_outside_the_run_is_refused():
 
 
 # -- issue 7 item 2: events on the exact path, a fast mode ------------------------------------
-
-
-def stiff_network() -> netsim.Network:
-    return (
-        netsim.Network("stiff")
-        .mass("car", 873.0, v0=9.86)
-        .mass("tiny", 1e-3)
-        .fixed("pole")
-        .spring("k1", "car", "tiny", 1e6)
-        .spring("k2", "tiny", "pole", 1e6)
-    )
 
 
 def fine_velocity(t_end: float, h: float) -> tuple[np.ndarray, np.ndarray]:
