@@ -328,6 +328,10 @@ def parse_yaml(text: str, source: str) -> tuple[Any, dict[tuple, int]]:
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         if isinstance(exc, yaml.composer.ComposerError) and exc.context:
             problem = f"{exc.context}, {problem}"  # "expected a single document ..."
+        if "maximum nesting depth" in problem:  # PyYAML >= 6.0.4 checks depth itself
+            raise NetsimError(
+                f"nesting deeper than {MAX_DEPTH} levels (a model file needs 4)", where
+            ) from None
         raise NetsimError(
             f"YAML syntax error: {problem} (check indentation and quoting)", where
         ) from None
