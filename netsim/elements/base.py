@@ -53,7 +53,9 @@ class Parameter:
     ``unit`` is the SI unit the value is stored in (a pint-parsable string, ``""`` for
     dimensionless); ``positive`` forbids zero and negative values, ``minimum`` sets a lower bound.
     ``default=None`` makes the parameter required.  ``kind="function"`` accepts a constant or a
-    callable of time (sources).
+    callable of time (sources); ``kind="curve"`` a force-deflection table, an array (2, n) of
+    deflections [m] (strictly increasing) over forces [N], read and checked by
+    :mod:`netsim.curves`.
     """
 
     name: str
@@ -67,6 +69,8 @@ class Parameter:
     def check(self, value: Any) -> str | None:
         """Return why ``value`` is not acceptable (``None`` when it is)."""
         if self.kind == "function" and callable(value):
+            return None
+        if self.kind == "curve":  # checked where it is read (netsim.curves)
             return None
         if not np.isfinite(value):
             return f"{self.name} must be finite, got {value}"
