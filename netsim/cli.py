@@ -283,7 +283,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
         )
         if len(idx)
     )
-    print(f"{args.model}: ok ({len(names)} nodes, {len(ode.y0) - 2} states; {roles})")
+    print(f"{args.model}: ok ({len(names)} nodes, {ode.layout.energies.start} states; {roles})")
     return 0
 
 

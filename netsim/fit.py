@@ -300,8 +300,8 @@ def _integrate(ode: ReducedODE, t: np.ndarray, method: str, rtol: float, atol: f
     """States (n_y, k) at ``t`` by solve_ivp, the energy quadratures left out (zero rows)."""
     from scipy.integrate import solve_ivp
 
-    nk = ode.n_motion + ode.nz
-    pad = np.zeros(len(ode.y0) - nk)
+    nk = ode.layout.energies.start  # motion and internal states
+    pad = np.zeros(ode.layout.size - nk)
     calls = [0]
 
     def fun(tt: float, y: np.ndarray) -> np.ndarray:
@@ -373,11 +373,11 @@ class _Simulator:
                         "simulate.method to auto or a solve_ivp method"
                     )
                 S, dS = _propagate_exact(ode, self.t)
-                x, a = S[row], dS[ode.nI + row]
+                x, a = S[row], dS[ode.layout.v_I][row]
             else:
                 Y = _integrate(ode, self.t, method, self.rtol, self.atol)
                 x = Y[row]
-                a = ode.derivatives(self.t, Y)[ode.nI + row] if accel else None
+                a = ode.derivatives(self.t, Y)[ode.layout.v_I][row] if accel else None
         except NetsimError as exc:
             raise _Failed(str(exc)) from None
         except (ValueError, ArithmeticError, RuntimeError, np.linalg.LinAlgError) as exc:

@@ -1,132 +1,27 @@
-"""Structural analysis of a DAE and its reduction to an explicit ODE ``y' = f(t, y)``.
+"""Reduction of a network's DAE to an explicit ODE ``y' = f(t, y)`` (the numerical part).
 
-Every free node is given a role from what its force balance contains:
-
-* **inertial** (mass-matrix row non-zero): position and velocity are states; the balance gives
-  its acceleration.
-* **first-order** zero-mass node (a rate-dependent element such as a damper is attached): its
-  position is a state and its balance, solved for its *velocity*, gives that state's derivative
-  (the joint of the Maxwell model).
-* **algebraic** zero-mass node (only deflection-dependent elements): its balance, solved for its
-  *position*, is eliminated (two springs in series act as one).
-
-The zero-mass balances ``0 = F_Z(x, v, z, t)`` are solved inside the right-hand side for
-``u = (v of first-order nodes, x of algebraic nodes)`` by Newton's method with the elements'
-Jacobians; for linear networks the Jacobian is factored once and one step is exact.  Before any
-of that, a maximum matching of balances to unknowns on the bipartite incidence graph and the
-connected components of the network find unreducible networks and name their nodes.
-
-State vector: ``y = [x_I, v_I, x_Z1, z, E_dissipated, W_sources]`` (the last two are quadratures
-of the energy account, integrated with the motion so the balance is as accurate as the motion).
+The roles of the nodes come from :mod:`netsim.structure` (inertial, first-order, algebraic,
+parked); the state layout from :mod:`netsim.layout`.  The zero-mass balances
+``0 = F_Z(x, v, z, t)`` are solved inside the right-hand side for ``u = (v of first-order
+nodes, x of algebraic nodes)`` by Newton's method with the elements' Jacobians; for linear
+networks the Jacobian is factored once and one step is exact.  The energy quadratures are
+integrated with the motion, so the balance is as accurate as the motion.
 """
 
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 import scipy.sparse as sp
-import scipy.sparse.csgraph as csgraph
 import scipy.sparse.linalg as spla
 
 from netsim.assemble import DAE
 from netsim.elements.base import small_dense
 from netsim.errors import ReductionError, SolverError
-
-
-@dataclass(frozen=True)
-class Roles:
-    """Node indices by role (see the module docstring)."""
-
-    inertial: np.ndarray
-    first_order: np.ndarray
-    algebraic: np.ndarray
-    fixed: np.ndarray
-
-    @property
-    def zero_mass(self) -> np.ndarray:
-        return np.concatenate([self.first_order, self.algebraic])
-
-
-def classify(dae: DAE) -> Roles:
-    """Give each node its role from the mass matrix and the elements' structural flags."""
-    free = ~dae.fixed
-    has_inertia = dae.M.diagonal() > 0
-    damped = dae.depends_v.diagonal().astype(bool)
-    idx = np.arange(dae.n_nodes)
-    return Roles(
-        inertial=idx[free & has_inertia],
-        first_order=idx[free & ~has_inertia & damped],
-        algebraic=idx[free & ~has_inertia & ~damped],
-        fixed=idx[dae.fixed],
-    )
-
-
-def _names(dae: DAE, idx) -> list[str]:
-    return [dae.node_names[i] for i in idx]
-
-
-def _fmt(names: list[str], limit: int = 8) -> str:
-    shown = ", ".join(f"'{n}'" for n in names[:limit])
-    return shown + (f" and {len(names) - limit} more" if len(names) > limit else "")
-
-
-def check_structure(dae: DAE, roles: Roles) -> None:
-    """Refuse networks whose zero-mass balances cannot determine their unknowns.
-
-    Raises ReductionError naming the nodes: zero-mass nodes with nothing attached, floating
-    subnetworks without mass or fixed node, and structurally singular balances (found by a
-    maximum matching of zero-mass balances to unknowns).
-    """
-    n = dae.n_nodes
-    Z = roles.zero_mass
-    touched = (dae.depends_x + dae.depends_v).astype(bool)
-    bare = [i for i in Z if touched[i].nnz == 0]
-    if bare:
-        raise ReductionError(
-            f"zero-mass node(s) {_fmt(_names(dae, bare))} have no spring or damper attached, "
-            "so nothing determines their motion: give them a mass, connect them, or remove them",
-            _names(dae, bare),
-        )
-    # Components of the coupling graph (elements and inerters); one without mass or fixed node
-    # floats: its balances sum to zero identically.
-    coupling = (touched + (dae.M != 0)).astype(bool)
-    n_comp, label = csgraph.connected_components(coupling, directed=False)
-    anchored = np.zeros(n_comp, dtype=bool)
-    anchored[label[roles.inertial]] = True
-    anchored[label[roles.fixed]] = True
-    for comp in range(n_comp):
-        members = np.flatnonzero(label == comp)
-        if not anchored[comp] and len(members):
-            names = _names(dae, members)
-            raise ReductionError(
-                f"nodes {_fmt(names)} form a subnetwork with no mass and no fixed node, so its "
-                "position is undetermined: add a mass or connect it to a fixed node",
-                names,
-            )
-    if len(Z) == 0:
-        return
-    # Bipartite incidence: rows = balances of zero-mass nodes, columns = their unknowns.
-    col_of = np.full(n, -1)
-    col_of[roles.first_order] = np.arange(len(roles.first_order))
-    col_of[roles.algebraic] = len(roles.first_order) + np.arange(len(roles.algebraic))
-    inc = (
-        sp.hstack([dae.depends_v[Z][:, roles.first_order], dae.depends_x[Z][:, roles.algebraic]])
-        .tocsr()
-        .astype(np.int8)
-    )
-    match = csgraph.maximum_bipartite_matching(inc, perm_type="column")
-    unmatched = Z[match < 0]
-    if len(unmatched):
-        names = _names(dae, unmatched)
-        raise ReductionError(
-            f"the force balances of zero-mass node(s) {_fmt(names)} are structurally singular "
-            "(they cannot be solved for the nodes' motion): add a mass or a spring to a fixed "
-            "or massive node",
-            names,
-        )
+from netsim.layout import StateLayout
+from netsim.structure import Roles, check_structure, classify, names_of, quoted
 
 
 class _Singular(Exception):
@@ -148,18 +43,21 @@ class DenseLU:
 class ReducedODE:
     """The explicit ODE of a DAE, with the maps back to every node's motion.
 
-    Attributes: ``dae``, ``roles``, ``y0`` (initial state), ``n_motion`` (number of states of
-    the motion, before internal element states and the two energy quadratures).
+    Attributes: ``dae``, ``roles``, ``layout`` (the :class:`StateLayout` of ``y``), ``y0``
+    (initial state).  ``park``: the DAE of one combination of element modes, in which
+    zero-mass nodes that nothing acts on are parked (see :mod:`netsim.structure`); its
+    initial values are the state reached, not the user's.
     """
 
-    def __init__(self, dae: DAE) -> None:
+    def __init__(self, dae: DAE, park: bool = False) -> None:
         self.dae = dae
-        self.roles = r = classify(dae)
+        self.roles = r = classify(dae, park)
         check_structure(dae, r)
         n = dae.n_nodes
         self.nI, self.n1, self.n0 = len(r.inertial), len(r.first_order), len(r.algebraic)
-        self.n_motion = 2 * self.nI + self.n1
         self.nz = dae.n_states
+        self.layout = StateLayout(self.nI, self.n1, self.nz)
+        self.n_motion = self.layout.n_motion
         self.linear = all(g.linear for g in dae.groups)
         self._Z = r.zero_mass
         # Mass matrix of inertial nodes: diagonal unless inerters couple nodes.
@@ -206,22 +104,32 @@ class ReducedODE:
         self._u_last = guess
         u0 = self._solve_u(t0, x, v, z0[:, None], guess)[:, 0]
         self._u_last = u0[:, None]
-        self._check_initial(u0)
-        self.y0 = np.concatenate(
-            [dae.x0[r.inertial], dae.v0[r.inertial], dae.x0[r.first_order], z0, [0.0, 0.0]]
+        if not park:
+            self._check_initial(u0)
+        self.y0 = self.layout.pack(
+            dae.x0[r.inertial], dae.v0[r.inertial], dae.x0[r.first_order], z0, [0.0, 0.0]
         )
+
+    def restart(self, x: np.ndarray, v: np.ndarray, z: np.ndarray, energies) -> np.ndarray:
+        """Set ``y0`` to the state of node positions ``x`` [m], velocities ``v`` [m/s] (every
+        node), internal states ``z`` and energies [J] reached at the end of a previous segment;
+        parked nodes stay where they are.  Returns ``y0``."""
+        r = self.roles
+        self.dae.x0[r.parked] = x[r.parked]
+        self._u_last = np.concatenate([v[r.first_order], x[r.algebraic]])[:, None]
+        self.y0 = self.layout.pack(x[r.inertial], v[r.inertial], x[r.first_order], z, energies)
+        return self.y0
 
     # -- building full node vectors from states (columns are instants) ----------------------
     def _split(self, Y: np.ndarray):
-        r, nI, n1 = self.roles, self.nI, self.n1
+        r, lay = self.roles, self.layout
         k = Y.shape[1]
         x = np.repeat(self.dae.x0[:, None], k, axis=1)
         v = np.zeros((self.dae.n_nodes, k))
-        x[r.inertial] = Y[:nI]
-        v[r.inertial] = Y[nI : 2 * nI]
-        x[r.first_order] = Y[2 * nI : 2 * nI + n1]
-        z = Y[self.n_motion : self.n_motion + self.nz]
-        return x, v, z
+        x[r.inertial] = Y[lay.x_I]
+        v[r.inertial] = Y[lay.v_I]
+        x[r.first_order] = Y[lay.x_Z1]
+        return x, v, Y[lay.z]
 
     def _set_u(self, x, v, u):
         v[self.roles.first_order] = u[: self.n1]
@@ -281,9 +189,9 @@ class ReducedODE:
         else:
             null = np.abs(np.linalg.svd(dense)[2][-1])
             culprits = list(Z[null > 1e-8 * null.max()])
-        names = _names(self.dae, culprits)
+        names = names_of(self.dae, culprits)
         raise ReductionError(
-            f"the force balances of zero-mass node(s) {_fmt(names)} are singular: dampers or "
+            f"the force balances of zero-mass node(s) {quoted(names)} are singular: dampers or "
             "springs joining only zero-mass nodes leave their motion undetermined; add a mass, "
             "or a spring or damper to a fixed or massive node",
             names,
@@ -439,7 +347,7 @@ class ReducedODE:
             X, V = self._Px, self._Pv
         dF = (jx @ X + jv @ V).tocsr()
         J = sp.vstack([V[r.inertial], self._minv(dF[r.inertial]), V[r.first_order]])
-        n_rest = len(self.y0) - self.n_motion
+        n_rest = self.layout.size - self.n_motion
         J = sp.bmat([[J, None], [None, sp.csr_matrix((n_rest, n_rest))]]).tocsr()
         if self.linear:
             self._jac_const = J
@@ -486,7 +394,7 @@ def _factor_mass(dae: DAE, inertial: np.ndarray, M_II: sp.csc_matrix):
     except RuntimeError:
         no_mass = [dae.node_names[i] for i in inertial if dae.mass[i] <= 0]
         raise ReductionError(
-            f"node(s) {_fmt(no_mass)} have inertia only through an inerter, which resists "
+            f"node(s) {quoted(no_mass)} have inertia only through an inerter, which resists "
             "their relative motion but not their common one, so the mass matrix is singular: "
             "give one of them a mass",
             no_mass,
@@ -510,7 +418,7 @@ def _check_algebraic_attachments(dae: DAE, roles: Roles) -> bool:
             nodes = [dae.node_names[i] for i in g.nodes[k] if algebraic[i]]
             raise ReductionError(
                 f"element '{g.names[k]}' ({g.type_name}) has internal states and joins "
-                f"zero-mass node(s) {_fmt(nodes)} that only springs hold, whose velocity the "
+                f"zero-mass node(s) {quoted(nodes)} that only springs hold, whose velocity the "
                 "reduction eliminates: give the node a small mass, or a damper",
                 nodes,
             )

@@ -64,7 +64,7 @@ class Snapshot:
             i = names.index(target)
             r = self.ode.roles
             if i in r.inertial:  # cheap path: straight from the state vector
-                return float(self.y[self.ode.nI + int(np.flatnonzero(r.inertial == i)[0])])
+                return float(self.y[self.ode.layout.v_I][int(np.flatnonzero(r.inertial == i)[0])])
             return float(self._motion()[1][i])
         if self._index is None:
             self._index = _element_index(self.ode)
@@ -170,7 +170,8 @@ class Results:
                     stack = np.hstack(cols[f"{id(g)}.{q}"])
                     for k, name in enumerate(g.names):
                         data[f"{name}.{q}"] = stack[k]
-        diss, work = y[-2], y[-1]
+        lay = ode.layout
+        diss, work = y[lay.E_dissipated], y[lay.W_sources]
         energy = {
             "kinetic": kin,
             "stored": stored,

@@ -289,10 +289,10 @@ def _exact_outputs(ode, ls, flow: ExactFlow, outputs, run_end):
 
 
 def _y_of(ode: ReducedODE, W: np.ndarray, E: np.ndarray) -> np.ndarray:
-    n = ode.n_motion
-    y = np.zeros((len(ode.y0), W.shape[1]))
-    y[:n] = W[:n]
-    y[-2:] = E
+    lay = ode.layout
+    y = lay.empty(W.shape[1])
+    y[lay.motion] = W[: lay.n_motion]
+    y[lay.energies] = E
     return y
 
 
