@@ -480,6 +480,98 @@ def cmd_pulse(args: argparse.Namespace) -> int:
     return 0
 
 
+# -- crush-curve -----------------------------------------------------------------------------------
+CRUSH_CURVE_HELP = """\
+The measured force-crush curve of a test, as a table a crush-spring reads.
+
+F = -m a [N] (compression positive; a [m/s2] with +x toward the barrier, so the car
+decelerates) against the crush x [m] of the pulse analysis (the double integral of a from v0,
+zero at first contact, time zero).  Loading branch: from contact to the maximum crush, with the
+crush strictly increasing.  Unloading branch: from the maximum crush to separation, where the
+force first falls to zero after it, in time order.  energy_absorbed = integral of F dx over
+loading [J]; energy_returned = -integral of F dx over unloading [J];
+restitution = sqrt(energy_returned / energy_absorbed); f_max: the force at maximum crush [N];
+k_unload = f_max^2 / (2 energy_returned) [N/m], the linear unloading from the top of the loading
+curve that returns the measured energy; permanent_crush = max_crush - f_max / k_unload [m].
+The CSV has the columns crush [m], force [N] and branch (loading or unloading)."""
+
+
+def cmd_crush_curve(args: argparse.Namespace) -> int:
+    from netsim.pulse.crush_curve import CSV_HEADER, from_analysis
+
+    _check_output(args.out, args.force, (".csv",), "--out")
+    _check_output(args.plot, args.force, FIGURE_SUFFIXES, "--plot")
+    for option, path in (("--out", args.out), ("--plot", args.plot)):
+        _check_not_input(path, args.data, option)
+    mass = _positive_option(args.mass, "kg", "--mass")
+    pulse, res = load_analysis(args)
+    curve = from_analysis(res, mass)
+    if args.json:
+        figures = {
+            **curve.figures(),
+            "mass": mass,
+            "v0": res.v0,
+            "v0_source": res.v0_source,
+            "warnings": curve.warnings,
+        }
+        print(json.dumps(figures, indent=2))
+    else:
+        header_mass = ""
+        if pulse.mass and not math.isclose(pulse.mass, mass, rel_tol=1e-6):
+            header_mass = f"(the file header's: {pulse.mass:g} kg)"
+        print(f"{pulse.source} {pulse.channel}: force-crush curve, F = -m a")
+        rows = [
+            ("test mass m", mass, "kg", ".6g", header_mass),
+            ("impact speed v0", res.v0, "m/s", ".4f", f"({res.v0_source})"),
+            ("maximum crush", curve.max_crush, "m", ".4f", ""),
+            ("time of maximum crush", curve.t_max_crush * 1e3, "ms", ".2f", ""),
+            ("force at maximum crush", curve.f_max / 1e3, "kN", ".2f", "(f_max)"),
+            ("energy absorbed", curve.energy_absorbed / 1e3, "kJ", ".3f", "(loading)"),
+            ("energy returned", curve.energy_returned / 1e3, "kJ", ".3f", "(unloading)"),
+            ("restitution", curve.restitution, "-", ".4f", ""),
+            ("unloading stiffness", curve.k_unload / 1e3, "kN/m", ".1f", "(k_unload)"),
+            ("permanent crush", curve.permanent_crush, "m", ".4f", "(linear unloading)"),
+            ("time of separation", curve.t_separation * 1e3, "ms", ".2f", ""),
+        ]
+        for name, value, unit, fmt, note in rows:
+            if math.isfinite(value):
+                print(f"  {name:<26}{format(value, fmt):>12} {unit:<5}{note}")
+            else:  # the record does not reach it; a warning says why
+                print(f"  {name:<26}{'-':>12} {unit:<5}(not reached)")
+    import csv as _csv
+
+    def write(path: str) -> None:
+        with open(path, "w", newline="") as fh:
+            w = _csv.writer(fh)
+            w.writerow(CSV_HEADER)
+            w.writerows(curve.rows())
+
+    _write_atomic(args.out, write)
+    told = sys.stderr if args.json else sys.stdout
+    print(
+        f"wrote {args.out} ({len(curve.loading.t)} loading and {len(curve.unloading.t)} "
+        "unloading rows)",
+        file=told,
+    )
+    if args.plot:
+        from netsim.plot import plot_crush_curve
+
+        title = f"{Path(pulse.source).name} {pulse.channel}".strip()
+        _write_atomic(args.plot, lambda p: plot_crush_curve(curve, p, title=title))
+        print(f"wrote {args.plot}", file=told)
+    return 0
+
+
+def _check_not_input(path: str | None, data: str, option: str) -> None:
+    """Refuse, even with --force, an output that would replace the data it is computed from."""
+    try:
+        same = bool(path) and os.path.samefile(path, data)
+    except OSError:  # one of them does not exist (yet): they cannot be the same file
+        same = False
+    if same:
+        raise NetsimError(f"{option} '{path}' is the data file itself: choose another name")
+
+
 # -- fit -----------------------------------------------------------------------------------------
 def _fit_progress(label: str):
     """A tqdm counter of a fit's evaluations, iterations and best cost on a terminal; nothing
@@ -767,6 +859,25 @@ def build_parser() -> argparse.ArgumentParser:
     pu.add_argument("--json", action="store_true", help="key figures as JSON (SI)")
     pu.add_argument("--force", action="store_true")
     pu.set_defaults(func=cmd_pulse)
+
+    cc = sub.add_parser(
+        "crush-curve",
+        help="measured force-crush curve (loading, unloading) for a crush-spring",
+        description=CRUSH_CURVE_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    cc.add_argument("data", help="CSV, NHTSA .EV5 (or a curve file beside it), ISO-MME")
+    add_data_options(cc)
+    cc.add_argument("--mass", required=True, help="test mass, e.g. 1719 or '1.719 t' (F = -m a)")
+    cc.add_argument(
+        "--out",
+        required=True,
+        help="CSV for a crush-spring: crush [m], force [N], branch (loading or unloading)",
+    )
+    cc.add_argument("--plot", help="figure of the force-crush loop and the linear unloading")
+    cc.add_argument("--json", action="store_true", help="figures as JSON (SI)")
+    cc.add_argument("--force", action="store_true", help="overwrite existing output files")
+    cc.set_defaults(func=cmd_crush_curve)
 
     fi = sub.add_parser("fit", help="fit a model's parameters to a crash pulse")
     fi.add_argument("model")

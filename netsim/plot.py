@@ -215,3 +215,38 @@ def plot_comparison(data, curves, t_end: float, out: str | Path) -> None:
     ax_a.set_xlabel("time [ms] (shaded: contact, the rated interval)")
     fig.savefig(out)
     plt.close(fig)
+
+
+def plot_crush_curve(curve, out: str | Path, title: str = "") -> None:
+    """The measured force-crush loop: loading and unloading branches, and the linear unloading
+    from the force at maximum crush with ``k_unload`` (the crush-spring's), crush in m."""
+    plt = _figure()
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    ax.plot(curve.loading.crush, curve.loading.force / 1e3, lw=1.4, label="loading")
+    if len(curve.unloading.crush):
+        ax.plot(curve.unloading.crush, curve.unloading.force / 1e3, lw=1.4, label="unloading")
+    if np.isfinite(curve.k_unload):
+        ax.plot(
+            [curve.max_crush, curve.permanent_crush],
+            [curve.f_max / 1e3, 0.0],
+            "--",
+            color="0.3",
+            lw=1.1,
+            label=f"linear unloading, k_unload {curve.k_unload / 1e3:.4g} kN/m",
+        )
+    ax.plot(
+        curve.max_crush,
+        curve.f_max / 1e3,
+        "o",
+        color="k",
+        ms=4,
+        label=f"max crush {curve.max_crush:.3f} m at {curve.t_max_crush * 1e3:.1f} ms",
+    )
+    ax.axhline(0, color="0.5", lw=0.6)
+    ax.set_xlabel("crush [m]")
+    ax.set_ylabel("force F = -m a [kN] (compression positive)")
+    ax.legend(loc="best", fontsize=8)
+    if title:
+        ax.set_title(title)
+    fig.savefig(out)
+    plt.close(fig)

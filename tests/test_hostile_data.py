@@ -88,6 +88,16 @@ def commands(path: Path, *options: str, tmp: Path) -> dict[str, list[str]]:
     """Every command that reads a crash pulse, on ``path``."""
     return {
         "pulse": ["pulse", str(path), *options, "--json"],
+        "crush-curve": [
+            "crush-curve",
+            str(path),
+            *options,
+            "--mass",
+            "1000",
+            "--json",
+            "--out",
+            str(tmp / "curve.csv"),
+        ],
         "fit": ["fit", MODEL, "--data", str(path), *options, "--out", str(tmp / "fit.yaml")],
         "compare": ["compare", str(path), MODEL, *options, "--no-fit"],
     }
@@ -199,7 +209,7 @@ def path_of(name: str, made: Path) -> Path:
 def test_pulse_readers(name, options, refusal, made, tmp_path):
     path = path_of(name, made)
     for command, argv in commands(path, *options, tmp=tmp_path).items():
-        simulates = command != "pulse" and refusal is None
+        simulates = command not in ("pulse", "crush-curve") and refusal is None
         if simulates and name not in CONTENT:
             continue
         code, out, err = run(argv, traced=not simulates)

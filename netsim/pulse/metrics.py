@@ -181,7 +181,11 @@ def analyse(
         t_m = float(t[int(np.argmax(x))])
         v_r = t_sep = float("nan")
     else:
-        C = float(np.interp(t_m, t, x))
+        # The trapezoidal rule integrates v and a as linear between samples, so the crush at
+        # t_m (where that v is 0) and the velocity at separation (where that a is 0) are the
+        # integrals over the part step, the extremes of x and v.  Interpolating x or v
+        # linearly instead gives less than a sample of the record.
+        C = float(x[k] + 0.5 * (t_m - t[k]) * v[k])
         t_sep, j = _first_crossing(t, a, t_m, rising=True)
         # separated: the acceleration comes back up (or already is) to 0 after t_m
         j_found = j is not None or bool(np.any(a[t >= t_m] >= 0))
@@ -189,7 +193,7 @@ def analyse(
             j = int(np.argmin(np.where(t >= t_m, v, np.inf)))
             t_sep, v_r = float(t[j]), float(v[j])
         else:
-            v_r = float(np.interp(t_sep, t, v))
+            v_r = float(v[j] + 0.5 * (t_sep - t[j]) * a[j])
     sep = -v_r if np.isfinite(v_r) else float("nan")
     res = Analysis(
         t=t,
