@@ -13,7 +13,7 @@ The assembler never looks at what an element is; it only calls the contract of
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -44,6 +44,31 @@ class DAE:
     @property
     def n_nodes(self) -> int:
         return len(self.node_names)
+
+    # -- discrete modes -------------------------------------------------------------------------
+    @property
+    def modal_groups(self) -> list[Element]:
+        """The element groups with discrete modes (see ``Element.modes``)."""
+        return [g for g in self.groups if g.modal]
+
+    def mode_key(self) -> tuple:
+        """The present combination of every modal instance's mode (a cache key)."""
+        return tuple(g.mode.tobytes() for g in self.modal_groups)
+
+    def in_present_modes(self, x: np.ndarray, v: np.ndarray) -> DAE:
+        """This network with the structure of the elements' present modes, starting from node
+        positions ``x`` [m] and velocities ``v`` [m/s] (every node) reached by a run."""
+        dx, dv = _structure(self.groups, self.n_nodes)
+        no = np.zeros(self.n_nodes, dtype=bool)
+        return replace(
+            self, x0=x.copy(), v0=v.copy(), x0_given=no, v0_given=no, depends_x=dx, depends_v=dv
+        )
+
+    def with_every_element_acting(self) -> DAE:
+        """The structure with every element acting whatever its mode: the network as a whole,
+        whose refusals (bare nodes, floating parts, singular balances) are the user's."""
+        dx, dv = _structure(self.groups, self.n_nodes, every_mode=True)
+        return replace(self, depends_x=dx, depends_v=dv)
 
     @property
     def n_states(self) -> int:
@@ -132,21 +157,29 @@ def _group_elements(net: Network, index: dict[str, int]) -> list[Element]:
     return groups
 
 
-def _structure(groups: list[Element], n: int) -> tuple[sp.csr_matrix, sp.csr_matrix]:
-    """Which node quantities each node's balance involves, from the elements' declared flags."""
+def _structure(
+    groups: list[Element], n: int, every_mode: bool = False
+) -> tuple[sp.csr_matrix, sp.csr_matrix]:
+    """Which node quantities each node's balance involves, from what the elements declare:
+    per instance in their present modes, or (``every_mode``) their type's flags."""
     rows: dict[str, list[np.ndarray]] = {"x": [], "v": []}
     cols: dict[str, list[np.ndarray]] = {"x": [], "v": []}
     for g in groups:
         ports = g.nodes.shape[1]
-        # every port's balance involves every port's quantity
-        r = np.repeat(g.nodes, ports, axis=1).ravel()
-        c = np.tile(g.nodes, (1, ports)).ravel()
-        if g.deflection_dependent:
-            rows["x"].append(r)
-            cols["x"].append(c)
-        if g.rate_dependent:
-            rows["v"].append(r)
-            cols["v"].append(c)
+        if every_mode:
+            acts = {
+                "x": np.full(len(g), g.deflection_dependent),
+                "v": np.full(len(g), g.rate_dependent),
+            }
+        else:
+            acts = dict(zip("xv", g.depends()))
+        for key, on in acts.items():
+            nodes = g.nodes[on]
+            if len(nodes) == 0:
+                continue
+            # every port's balance involves every port's quantity
+            rows[key].append(np.repeat(nodes, ports, axis=1).ravel())
+            cols[key].append(np.tile(nodes, (1, ports)).ravel())
 
     def build(key: str) -> sp.csr_matrix:
         if not rows[key]:
@@ -172,6 +205,11 @@ def assemble(net: Network) -> DAE:
         stamp = g.mass_matrix()
         if stamp is not None:
             M = M + stamp
+    x0 = np.array([0.0 if nd.x0 is None else nd.x0 for nd in nodes])
+    v0 = np.array([0.0 if nd.v0 is None else nd.v0 for nd in nodes])
+    for g in groups:
+        if g.modal:  # from the given values (zero-mass nodes: a guess the run corrects)
+            g.start_modes(x0, v0)
     dx, dv = _structure(groups, n)
     slices, start = [], 0
     for g in groups:
@@ -183,8 +221,8 @@ def assemble(net: Network) -> DAE:
         node_names=names,
         mass=mass,
         fixed=np.array([nd.fixed for nd in nodes]),
-        x0=np.array([0.0 if nd.x0 is None else nd.x0 for nd in nodes]),
-        v0=np.array([0.0 if nd.v0 is None else nd.v0 for nd in nodes]),
+        x0=x0,
+        v0=v0,
         x0_given=np.array([nd.x0 is not None for nd in nodes]),
         v0_given=np.array([nd.v0 is not None for nd in nodes]),
         groups=groups,

@@ -160,3 +160,17 @@ def locate_user(
         return np.array([g(t, Y[:, k]) for k, t in enumerate(ts)])
 
     return illinois(f, t_grid[i], t_grid[j], vals[i], vals[j])
+
+
+@dataclass(frozen=True)
+class Transition:
+    """A change of an element's discrete mode during a run: at ``time`` [s], ``element``
+    went from mode ``old`` to mode ``new`` (names from its type's ``modes``)."""
+
+    time: float
+    element: str
+    old: str
+    new: str
+
+    def as_dict(self) -> dict[str, float | str]:
+        return {"t": self.time, "element": self.element, "old_mode": self.old, "new_mode": self.new}

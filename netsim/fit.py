@@ -366,7 +366,23 @@ class _Simulator:
             self.method = method
             i = ode.dae.node_names.index(self.node)
             row = int(np.flatnonzero(ode.roles.inertial == i)[0])
-            if method == "exact":
+            if ode.dae.modal_groups:
+                # modes switch: the run loop of simulate, segment by segment
+                from netsim.solve import simulate
+
+                res = simulate(
+                    ode,
+                    float(self.t[-1]),
+                    t_eval=self.t,
+                    method=self.requested,
+                    rtol=self.rtol,
+                    atol=self.atol,
+                    max_crush_of=[],
+                )
+                self.method = res.info["method"]
+                x = res[f"{self.node}.x"]
+                a = res[f"{self.node}.a"] if accel else None
+            elif method == "exact":
                 if not is_lti(ode):
                     raise NetsimError(
                         "method 'exact' needs a linear, time-invariant network; set the model's "

@@ -104,8 +104,7 @@ class ReducedODE:
         self._u_last = guess
         u0 = self._solve_u(t0, x, v, z0[:, None], guess)[:, 0]
         self._u_last = u0[:, None]
-        if not park:
-            self._check_initial(u0)
+        self._check_initial(u0)
         self.y0 = self.layout.pack(
             dae.x0[r.inertial], dae.v0[r.inertial], dae.x0[r.first_order], z0, [0.0, 0.0]
         )
@@ -427,5 +426,13 @@ def _check_algebraic_attachments(dae: DAE, roles: Roles) -> bool:
 
 
 def reduce(dae: DAE) -> ReducedODE:
-    """Classify, check and reduce ``dae``; raises ReductionError naming the nodes at fault."""
-    return ReducedODE(dae)
+    """Classify, check and reduce ``dae``; raises ReductionError naming the nodes at fault.
+
+    A network with discrete modes is checked as a whole (every element acting), then reduced
+    in its initial modes, with the zero-mass nodes that nothing acts on in them parked.
+    """
+    if not dae.modal_groups:
+        return ReducedODE(dae)
+    whole = dae.with_every_element_acting()
+    check_structure(whole, classify(whole))
+    return ReducedODE(dae, park=True)

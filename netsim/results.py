@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from netsim.errors import NetsimError
-from netsim.events import CrushHistory
+from netsim.events import NOISE, CrushHistory, Transition
 
 if TYPE_CHECKING:
     from netsim.reduce import ReducedODE
@@ -98,6 +98,121 @@ class Snapshot:
         raise KeyError(key)
 
 
+def _evaluate(ode: ReducedODE, run: Any, free: np.ndarray):
+    """(t, data, energies) of one segment: every output at its output times."""
+    dae = ode.dae
+    t, y = np.asarray(run.t, dtype=float), run.Y
+    nt = len(t)
+    cols: dict[str, list[np.ndarray]] = {}
+    kin, stored = np.empty(nt), np.empty(nt)
+    # Whole blocks of instants at a time; the block size bounds memory on big networks.
+    step = max(1, 2_000_000 // max(dae.n_nodes, 1))
+    for lo in range(0, max(nt, 1), step):
+        sl = slice(lo, min(nt, lo + step))
+        if run.motion is not None:
+            x, v, a, z = (m[:, sl] for m in run.motion)
+        else:
+            x, v, a, z = ode.motion(t[sl], y[:, sl])
+        kin[sl] = dae.kinetic_energy(v)
+        stored[sl] = dae.stored_energy(x, z)
+        for q, arr in (("x", x), ("v", v), ("a", a)):
+            cols.setdefault(q, []).append(arr[free])
+        for g in dae.groups:
+            for q, vals in _group_outputs(ode, g, x, v, a, z, t[sl]).items():
+                cols.setdefault(f"{id(g)}.{q}", []).append(vals)
+    data: dict[str, np.ndarray] = {}
+    for q in "xva":
+        stack = np.hstack(cols[q])
+        for row, i in enumerate(free):
+            data[f"{dae.node_names[i]}.{q}"] = stack[row]
+    for g in dae.groups:
+        for q in [o.name for o in g.declared_outputs]:
+            if f"{id(g)}.{q}" in cols:
+                stack = np.hstack(cols[f"{id(g)}.{q}"])
+                for k, name in enumerate(g.names):
+                    data[f"{name}.{q}"] = stack[k]
+    lay = ode.layout
+    energy = {
+        "kinetic": kin,
+        "stored": stored,
+        "dissipated": y[lay.E_dissipated].copy(),
+        "source_work": y[lay.W_sources].copy(),
+    }
+    return t, data, energy
+
+
+def _merge_crush(segments, t_end: float) -> dict[str, CrushHistory]:
+    """One history per target over the whole run: every segment's peaks, the peaks at the
+    switches between segments, and the run's two ends."""
+    out = {}
+    first = segments[0][1].crush
+    for target in first:
+        times, values = [], []
+        for k, (ode, run, _) in enumerate(segments):
+            h = run.crush[target]
+            times.append(h.peak_times)
+            values.append(h.peak_values)
+            if run.switch and not _near(h.peak_times, run.stop[0], t_end):
+                nxt = segments[k + 1][1].crush[target]
+                if _near(nxt.peak_times, run.stop[0], t_end):
+                    continue
+                c, r, ab, aa = _crush_at_switch(ode, target, run.switch)
+                eps = 1e-6 * t_end
+                if r - eps * ab > 0 > r + eps * aa:  # the crush rate turns at the switch
+                    times.append(np.array([run.stop[0]]))
+                    values.append(np.array([c]))
+        out[target] = CrushHistory(
+            target,
+            np.concatenate(times),
+            np.concatenate(values),
+            first[target].start,
+            segments[-1][1].crush[target].end,
+        )
+    return out
+
+
+def _near(times: np.ndarray, t: float, t_end: float) -> bool:
+    return bool(np.any(np.abs(np.asarray(times) - t) <= 1e-9 * t_end))
+
+
+def _crush_at_switch(ode, target: str, sw: dict[str, np.ndarray]):
+    """(crush [m], its rate [m/s], rate's derivative before and after [m/s^2]) at a switch."""
+    names = ode.dae.node_names
+    if target in names:
+        i = names.index(target)
+        return sw["x"][i], sw["v"][i], sw["a_before"][i], sw["a_after"][i]
+    g, k = _element_index(ode)[target]
+    p, q = g.nodes[k, 0], g.nodes[k, 1]
+    return tuple(sw[key][p] - sw[key][q] for key in ("x", "v", "a_before", "a_after"))
+
+
+def _merge_rebounds(segments, data, t):
+    """Every segment's rebounds, and the switches at which a decelerating mass stops
+    decelerating for good: it separates (its acceleration goes to zero or beyond at the
+    switch, as at the opening of a contact, where it never rises *through* zero)."""
+    out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    nodes = {n for _, run, _ in segments for n in run.rebounds}
+    empty = (np.zeros(0), np.zeros(0))
+    for node in nodes:
+        times = [run.rebounds.get(node, empty)[0] for _, run, _ in segments]
+        values = [run.rebounds.get(node, empty)[1] for _, run, _ in segments]
+        a = data.get(f"{node}.a")
+        floor = NOISE * float(np.max(np.abs(a), initial=0.0)) if a is not None else 0.0
+        for ode, run, _ in segments[:-1]:
+            i = ode.dae.node_names.index(node)
+            t_s = run.stop[0]
+            before = np.flatnonzero((t < t_s) & (np.abs(a) > floor)) if a is not None else []
+            decelerating = run.switch["a_before"][i] < -floor or (
+                len(before) and a[before[-1]] < 0
+            )
+            if decelerating and run.switch["a_after"][i] >= -floor:
+                times.append(np.array([t_s]))
+                values.append(np.array([run.switch["v"][i]]))
+        order = np.argsort(np.concatenate(times), kind="stable")
+        out[node] = (np.concatenate(times)[order], np.concatenate(values)[order])
+    return out
+
+
 def _group_outputs(ode: ReducedODE, group: Any, x, v, a, z, t) -> dict[str, np.ndarray]:
     for g, sl in ode.dae.element_slices:
         if g is group:
@@ -130,80 +245,58 @@ class Results:
     info: dict[str, Any] = field(default_factory=dict)
     crush: dict[str, CrushHistory] = field(default_factory=dict)
     rebounds: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    transitions: list[Transition] = field(default_factory=list)
 
     @classmethod
     def from_run(cls, ode: ReducedODE, run: Any, masses: list[str], **info: Any) -> Results:
         """Evaluate every output of ``ode`` at the run's output times.  ``run`` carries ``t``,
         the states ``Y``, optionally their exact ``motion`` (x, v, a, z), and the events."""
-        dae, r = ode.dae, ode.roles
-        free = np.sort(np.concatenate([r.inertial, r.zero_mass])).astype(int)
-        t, y = np.asarray(run.t, dtype=float), run.Y
-        nt = len(t)
-        data: dict[str, np.ndarray] = {}
-        cols: dict[str, list[np.ndarray]] = {}
-        kin, stored = np.empty(nt), np.empty(nt)
-        # Whole blocks of instants at a time; the block size bounds memory on big networks.
-        step = max(1, 2_000_000 // max(dae.n_nodes, 1))
-        for lo in range(0, nt, step):
-            sl = slice(lo, min(nt, lo + step))
-            if run.motion is not None:
-                x, v, a, z = (m[:, sl] for m in run.motion)
-            else:
-                x, v, a, z = ode.motion(t[sl], y[:, sl])
-            kin[sl] = dae.kinetic_energy(v)
-            stored[sl] = dae.stored_energy(x, z)
-            for q, arr in (("x", x), ("v", v), ("a", a)):
-                cols.setdefault(q, []).append(arr[free])
-            for g in dae.groups:
-                for q, vals in _group_outputs(ode, g, x, v, a, z, t[sl]).items():
-                    cols.setdefault(f"{id(g)}.{q}", []).append(vals)
-        if nt:
-            node_arrays = {q: np.hstack(cols[q]) for q in "xva"}
-        else:
-            node_arrays = {q: np.zeros((len(free), 0)) for q in "xva"}
-        for row, i in enumerate(free):
-            for q in "xva":
-                data[f"{dae.node_names[i]}.{q}"] = node_arrays[q][row]
-        for g in dae.groups:
-            for q in ("f", "d"):
-                if f"{id(g)}.{q}" in cols:
-                    stack = np.hstack(cols[f"{id(g)}.{q}"])
-                    for k, name in enumerate(g.names):
-                        data[f"{name}.{q}"] = stack[k]
-        lay = ode.layout
-        diss, work = y[lay.E_dissipated], y[lay.W_sources]
-        energy = {
-            "kinetic": kin,
-            "stored": stored,
-            "dissipated": diss.copy(),
-            "source_work": work.copy(),
-        }
-        energy["balance"] = kin + stored + diss - work
+        return cls.from_segments([(ode, run, {})], masses, [], **info)
+
+    @classmethod
+    def from_segments(
+        cls, segments: list, masses: list[str], transitions: list[Transition], **info: Any
+    ) -> Results:
+        """Assemble the results of a run made of segments ``(ode, run, held)``, one per
+        combination of element modes (``held``: the modal groups' discrete state during the
+        segment, by group id), in time order, and the ``transitions`` between them."""
+        dae = segments[0][0].dae
+        free = np.flatnonzero(~dae.fixed)
+        parts = []
+        for ode, run, held in segments:
+            for g in ode.dae.modal_groups:
+                if id(g) in held:
+                    g.held = {k: v.copy() for k, v in held[id(g)].items()}
+            parts.append(_evaluate(ode, run, free))
+        t = np.concatenate([p[0] for p in parts])
+        data = {k: np.concatenate([p[1][k] for p in parts]) for k in parts[0][1]}
+        energy = {k: np.concatenate([p[2][k] for p in parts]) for k in parts[0][2]}
+        energy["balance"] = (
+            energy["kinetic"] + energy["stored"] + energy["dissipated"] - energy["source_work"]
+        )
+        crush = _merge_crush(segments, float(t[-1]) if len(t) else 1.0)
+        rebounds = _merge_rebounds(segments, data, t)
         ev_t: dict[str, np.ndarray] = {}
         ev_data: dict[str, dict[str, np.ndarray]] = {}
-        for target, hist in run.crush.items():
+        for target, hist in crush.items():
             ev_t[f"crush_peak:{target}"] = hist.peak_times
-        for node, (times, _) in run.rebounds.items():
+        for node, (times, _) in rebounds.items():
             ev_t[f"rebound:{node}"] = times
-        for name, (te, ye) in run.user.items():
-            ev_t[name] = np.asarray(te, dtype=float)
-            ye = np.asarray(ye, dtype=float).reshape(len(ode.y0), -1)
-            xe, ve = ode.motion(ev_t[name], ye)[:2] if len(te) else (ye[:0], ye[:0])
-            ev_data[name] = {
-                f"{dae.node_names[i]}.{q}": arr[i] if len(te) else np.zeros(0)
-                for i in free
-                for q, arr in (("x", xe), ("v", ve))
-            }
+        for ode, run, _ in segments:
+            for name, (te, ye) in run.user.items():
+                te = np.asarray(te, dtype=float)
+                ye = np.asarray(ye, dtype=float).reshape(ode.layout.size, -1)
+                xe, ve = ode.motion(te, ye)[:2] if len(te) else (ye[:0], ye[:0])
+                ev_t[name] = np.concatenate([ev_t.get(name, np.zeros(0)), te])
+                mine = ev_data.setdefault(name, {})
+                for i in free:
+                    for q, arr in (("x", xe), ("v", ve)):
+                        key = f"{dae.node_names[i]}.{q}"
+                        val = arr[i] if len(te) else np.zeros(0)
+                        mine[key] = np.concatenate([mine.get(key, np.zeros(0)), val])
         return cls(
-            t,
-            data,
-            energy,
-            ev_t,
-            ev_data,
-            list(masses),
-            dict(info),
-            dict(run.crush),
-            dict(run.rebounds),
+            t, data, energy, ev_t, ev_data, list(masses), dict(info), crush, rebounds,
+            list(transitions),
         )
 
     # -- access ---------------------------------------------------------------------------------

@@ -26,6 +26,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -33,7 +34,15 @@ from netsim import sizes
 from netsim.assemble import assemble
 from netsim.blas import one_blas_thread
 from netsim.errors import AccuracyError, NetsimError, SolverError
-from netsim.events import CrushHistory, CrushPeak, Rebound, brackets, illinois, locate_user
+from netsim.events import (
+    CrushHistory,
+    CrushPeak,
+    Rebound,
+    Transition,
+    brackets,
+    illinois,
+    locate_user,
+)
 from netsim.linear import BARY, MIN_STEPS, NODES, ExactFlow, is_lti, linear_system
 from netsim.network import Network
 from netsim.reduce import ReducedODE, reduce
@@ -83,6 +92,13 @@ class _Run:
     crush: dict[str, CrushHistory] = field(default_factory=dict)
     rebounds: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
     user: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    start: float = 0.0  # the segment's first instant [s]
+    # where a guard stopped the segment: (time [s], state there, guards fired); None: it ran
+    # to its end
+    stop: tuple | None = None
+    # at the switch that ends the segment, every node's x, v and its acceleration before and
+    # after (``x``, ``v``, ``a_before``, ``a_after``): peaks and rebounds at the switch
+    switch: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 def output_times(t_end: float, dt: float | None, t_eval: Sequence[float] | None):
@@ -162,6 +178,8 @@ def simulate(
         if isinstance(tol, bool) or not (np.isfinite(tol) and tol > 0):
             raise NetsimError(f"{label} must be a positive number, got {tol}")
     chosen = _auto_method(ode) if method == "auto" else method
+    if ode.dae.modal_groups and method == "auto":
+        chosen = "auto"  # chosen segment by segment, for the modes of each
     if chosen == "exact" and not is_lti(ode):
         raise NetsimError(
             "method 'exact' needs a linear, time-invariant network (no nonlinear elements, "
@@ -172,34 +190,36 @@ def simulate(
     if method == "auto":
         attempts.append(("Radau", min(rtol, 1e-10), min(atol, 1e-12)))
     failure, crashed = "", None
-    for m, rt, at in attempts:
+    for attempt, (m, rt, at) in enumerate(attempts):
         caught: list[str] = []
         with warnings.catch_warnings(record=True) as seen, np.errstate(all="ignore"):
             warnings.simplefilter("always")
             try:
-                if m == "exact":
-                    run = _run_exact(ode, t_end, t_out, builtin, events)
-                else:
-                    run = _run_ivp(ode, t_end, t_out, m, rt, at, builtin, events, progress)
+                segments, transitions, used = _run_segments(
+                    ode, t_end, t_out, m, rt, at, builtin, events, progress
+                )
             except SolverError as exc:
                 failure, crashed = str(exc), exc
                 continue
             caught = sorted({f"{w.category.__name__}: {w.message}" for w in seen})
+        m = "+".join(used)
         info = {
-            "method": str(m),
+            "method": m,
             "rtol": 0.0 if m == "exact" else rt,
             "atol": 0.0 if m == "exact" else at,
             "warnings": caught,
             "energy_checked": not unaccounted,
         }
-        if m != chosen:
+        if len(segments) > 1:
+            info["n_segments"] = len(segments)
+        if attempt:
             info["fallback"] = f"{chosen} failed its checks ({failure}); solved with {m}"
         if unaccounted:
             caught.append(
                 f"energy balance not checked: element type(s) {', '.join(unaccounted)} do not "
                 "report their stored and dissipated energy"
             )
-        res = Results.from_run(ode, run, masses, **info)
+        res = Results.from_segments(segments, masses, transitions, **info)
         failure, crashed = _fails(res, m, rt, at), None
         if not failure:
             if res.energy_balance_error > LOOSE_ENERGY:
@@ -247,52 +267,246 @@ def _fails(res: Results, method: str, rtol: float, atol: float) -> str:
     return ""
 
 
+# -- the run loop: segments between transitions of element modes ------------------------------
+MAX_TRANSITIONS = 100_000  # a run with more is chattering (Zeno): refused
+MAX_AT_ONCE = 8  # transitions of one element at one instant before it counts as chattering
+# A guard that starts a segment at zero (the reverse of the transition just made) is armed once
+# it rises above this fraction of its scale: a time-stepper's own error (rtol of the motion)
+# must not make a crush that just stopped at its largest value reload at once, and chatter.
+ARM = 1e-7
+
+
+@dataclass(frozen=True)
+class _Guard:
+    """Guard ``j`` of instance ``i`` of modal element group ``group``."""
+
+    group: Any
+    i: int
+    j: int
+
+
+def _guards(ode: ReducedODE) -> list[_Guard]:
+    return [
+        _Guard(g, i, j)
+        for g in ode.dae.modal_groups
+        for i in range(len(g))
+        for j in range(g.n_guards)
+    ]
+
+
+def _guard_values(ode: ReducedODE, x, v, t) -> np.ndarray:
+    """Every guard of the present modes at node motions x, v (n_nodes, k): (n_guards, k)."""
+    parts = [g.guards(x, v, t).reshape(-1, x.shape[1]) for g in ode.dae.modal_groups]
+    return np.vstack(parts) if parts else np.zeros((0, x.shape[1]))
+
+
+def _run_segments(ode, t_end, t_out, method, rtol, atol, builtin, events, progress):
+    """Integrate from one transition of element modes to the next (one segment when the
+    network has no modes).  Returns (segments as (ode, run, held), transitions, methods)."""
+    dae = ode.dae
+    modal = dae.modal_groups
+    initial = {id(g): {k: v.copy() for k, v in g.held.items()} for g in modal}
+    cache = {dae.mode_key(): ode}
+    segments: list = []
+    transitions: list[Transition] = []
+    used: list[str] = []
+    t0, at_once = 0.0, 0
+    try:
+        while True:
+            at_zero = np.zeros(0)
+            if modal and at_once <= MAX_AT_ONCE * max(len(_guards(ode)), 1):
+                fired, at_zero = _fire_at_start(ode, t0, t_end)
+                if fired:
+                    at_once += 1
+                    x, v, z, E = _state_at(ode, t0, ode.y0)
+                    ode = _switch(ode, cache, fired, t0, x, v, z, E, transitions)
+                    continue
+            m = _auto_method(ode) if method == "auto" else method
+            if m == "exact" and not is_lti(ode):
+                raise NetsimError(
+                    "method 'exact' needs a linear, time-invariant network (no nonlinear "
+                    "elements, internal states or time-varying sources); use a solve_ivp method "
+                    "such as LSODA"
+                )
+            if m not in used:
+                used.append(m)
+            if m == "exact":
+                run = _run_exact(ode, t0, t_end, t_out, builtin, events)
+            else:
+                run = _run_ivp(
+                    ode, t0, t_end, t_out, m, rtol, atol, builtin, events, progress, at_zero
+                )
+            held = {id(g): {k: v.copy() for k, v in g.held.items()} for g in modal}
+            segments.append((ode, run, held))
+            if run.stop is None:
+                break
+            t0, y_stop, fired = run.stop
+            x, v, z, E = _state_at(ode, t0, y_stop)
+            at_once = 0
+            if len(transitions) >= MAX_TRANSITIONS:
+                raise SolverError(
+                    f"more than {MAX_TRANSITIONS:,} mode transitions by t = {t0:.6g} s: the "
+                    "contacts chatter; add damping, or check the model"
+                )
+            a_before = ode.motion(np.array([t0]), y_stop[:, None])[2][:, 0]
+            ode = _switch(ode, cache, fired, t0, x, v, z, E, transitions)
+            a_after = ode.motion(np.array([t0]), ode.y0[:, None])[2][:, 0]
+            run.switch = {"x": x, "v": v, "a_before": a_before, "a_after": a_after}
+    finally:
+        for g in modal:  # leave the network as it was given
+            g.held = {k: v.copy() for k, v in initial[id(g)].items()}
+    return segments, transitions, used
+
+
+def _switch(ode, cache, fired, t0, x, v, z, E, transitions) -> ReducedODE:
+    """Apply the fired transitions; the reduced system of the new modes, restarted from the
+    state reached (its reduction is cached per combination of modes)."""
+    heat = 0.0
+    for gd in fired:
+        g = gd.group
+        old = g.modes[g.mode[gd.i]]
+        heat += g.transition(gd.i, gd.j, x, v)
+        transitions.append(Transition(float(t0), g.names[gd.i], old, g.modes[g.mode[gd.i]]))
+    key = ode.dae.mode_key()
+    nxt = cache.get(key)
+    if nxt is None:
+        nxt = cache[key] = ReducedODE(ode.dae.in_present_modes(x, v), park=True)
+    E = np.array(E, dtype=float)
+    E[0] += heat  # stored energy that a switch lets go of becomes heat
+    nxt.restart(x, v, z, E)
+    return nxt
+
+
+def _state_at(ode: ReducedODE, t: float, y: np.ndarray):
+    """(x, v, z, energies) of every node at one instant."""
+    x, v, _, z = ode.motion(np.array([t]), y[:, None])
+    return x[:, 0], v[:, 0], z[:, 0], y[ode.layout.energies]
+
+
+def _fire_at_start(ode: ReducedODE, t0: float, t_end: float):
+    """Guards that fall through zero right at the start of a segment (a contact that the
+    motion closes at once, a mode the restart left inconsistent).
+
+    Judged from each guard's value and first two time derivatives at ``t0``, taken on the
+    second-order Taylor expansion of the motion (exact for affine guards whatever the
+    stiffness, since no step is integrated): a guard at zero (or below) fires when its slope
+    is negative, or when its slope is nil and its curvature negative - so a crush that stops
+    exactly at a switch, its rate zero to round-off, does not chatter back and forth.
+    Returns (the guards that fire, and for each guard at zero the level it must rise above
+    before a fall through zero counts: ``ARM`` of its scale of variation over the run)."""
+    guards = _guards(ode)
+    if not guards:
+        return [], np.zeros(0, dtype=bool)
+    y0 = ode.y0
+    f0 = ode.rhs(t0, y0)
+    d = 1e-7 * t_end
+    y2 = (ode.rhs(t0 + d, y0 + d * f0) - ode.rhs(t0 - d, y0 - d * f0)) / (2 * d)
+    e = 1e-3 * t_end
+    ts = t0 + np.array([-e, 0.0, e])
+    Y = np.stack([y0 - e * f0 + e * e / 2 * y2, y0, y0 + e * f0 + e * e / 2 * y2], axis=1)
+    x, v, _, _ = ode.motion(ts, Y)
+    G = _guard_values(ode, x, v, ts)
+    g0 = G[:, 1]
+    g1 = (G[:, 2] - G[:, 0]) / (2 * e)
+    g2 = (G[:, 2] - 2 * G[:, 1] + G[:, 0]) / (e * e)
+    scale = np.abs(g1) * t_end + np.abs(g2) * t_end**2 + 1e-300
+    flat = np.abs(g1) <= 1e-8 * np.abs(g2) * t_end
+    falling = np.where(flat, g2 < 0, g1 < 0)
+    zero = np.abs(g0) <= 1e-9 * scale
+    fire = (zero | (g0 < 0)) & falling
+    return [gd for gd, f in zip(guards, fire) if f], np.where(zero, ARM * scale, 0.0)
+
+
 # -- the exact path ---------------------------------------------------------------------------
-def _run_exact(ode, t_end, t_out, builtin, events) -> _Run:
+def _run_exact(ode, t0, t_end, t_out, builtin, events) -> _Run:
+    """One segment from ``t0`` on the exact flow of its (LTI) modes, to ``t_end`` or to the
+    first guard crossing, located on each step's interpolant (see :mod:`netsim.linear`)."""
     ls = linear_system(ode)
-    n = ode.n_motion
-    w0 = np.concatenate([ode.y0[:n], [1.0]])
+    lay = ode.layout
+    w0 = np.concatenate([ode.y0[lay.motion], [1.0]])
+    E0 = ode.y0[lay.energies]
     outputs = np.linspace(0.0, t_end, MIN_STEPS + 1) if t_out is None else t_out
-    flow = ExactFlow(ls, w0, t_end, outputs)
-    run_end = t_end
+    horizon = t_end - t0
+    local = outputs[outputs >= t0] - t0
+    flow = ExactFlow(ls, w0, horizon, np.clip(local, 0.0, horizon))
+    run_end = horizon
+    stop = None
+    guards = _guards(ode)
+    if guards:
+        rows = _guard_rows(ode, ls)
+        g, dg = flow.step_values(np.vstack([rows, rows @ ls.Jh])).reshape(
+            2, len(guards), len(flow.group), -1
+        )
+        first = np.full(len(guards), np.inf)
+        for k in range(len(guards)):
+            times, _ = _roots_in_steps(flow, g[k], dg[k], g[k], -1.0)
+            if len(times):
+                first[k] = times[0]
+        t_stop = float(first.min())
+        if t_stop < horizon:
+            run_end = t_stop
+            fired = [gd for gd, tk in zip(guards, first) if tk <= t_stop + 1e-12 * t_end]
+            W, E = flow.at(np.array([t_stop]))
+            stop = [t0 + t_stop, _y_of(ode, W, E, E0)[:, 0], fired]
     user = {}
     if events:
 
         def dense(ts):
-            return _y_of(ode, *flow.at(ts))
+            return _y_of(ode, *flow.at(ts), E0)
 
-        Yg = _y_of(ode, flow.W, flow.E)
+        Yg = _y_of(ode, flow.W, flow.E, E0)
         for ev in events:
-            times = locate_user(_bare(ode, ev), ev.direction, flow.t, Yg, dense)
+            times = locate_user(_bare(ode, ev, t0), ev.direction, flow.t, Yg, dense)
+            times = times[times <= run_end]
             if ev.terminal and len(times):
                 times = times[:1]
-                run_end = min(run_end, float(times[0]))
-            user[ev.name] = (times, dense(times))
-    run = _Run(*_exact_outputs(ode, ls, flow, outputs, run_end), user=user)
+                if times[0] < run_end:
+                    run_end, stop = float(times[0]), None
+            user[ev.name] = (times + t0, dense(times))
+    t, Y, motion = _exact_outputs(ode, ls, flow, local, run_end, E0, stop is not None)
+    run = _Run(t + t0, Y, motion, user=user, start=t0)
+    if stop is not None:
+        stop[0] = t0 + run_end
+        run.stop = tuple(stop)
     rows = _functionals(ode, ls, builtin)  # (event function rows, value rows)
     for ev, (g_row, val_row) in zip(builtin, rows):
         # one event at a time: its samples are 3 x 8 floats a step
         g, dg, val = flow.step_values(np.vstack([g_row, g_row @ ls.Jh, val_row]))
         times, values = _roots_in_steps(flow, g, dg, val, ev.direction)
         keep = times <= run_end
-        _store(run, ev, times[keep], values[keep], flow, val_row, run_end)
+        _store(run, ev, times[keep] + t0, values[keep], flow, val_row, run_end, t0)
     return run
 
 
-def _exact_outputs(ode, ls, flow: ExactFlow, outputs, run_end):
-    t = outputs[outputs <= run_end]
-    if run_end < outputs[-1] and (len(t) == 0 or t[-1] < run_end):
+def _guard_rows(ode: ReducedODE, ls) -> np.ndarray:
+    """Every guard as an affine functional of w = [s, 1] (exact: in a linear mode a guard is
+    affine in the node motion, which is linear in w): its values at w = 0 and the unit
+    vectors."""
+    n1 = ls.Jh.shape[0]
+    U = np.hstack([np.zeros((n1, 1)), np.eye(n1)])
+    x, v = ls.Cx @ U, ls.Cv @ U
+    G = _guard_values(ode, x, v, np.zeros(n1 + 1))
+    rows = G[:, 1:] - G[:, :1]
+    rows[:, -1] = G[:, -1]
+    return rows
+
+
+def _exact_outputs(ode, ls, flow: ExactFlow, outputs, run_end, E0, stopped: bool):
+    """Output times of a segment (local time) and the exact states there: up to ``run_end``,
+    which a stopped segment leaves to the next one."""
+    t = outputs[outputs < run_end] if stopped else outputs[outputs <= run_end]
+    if not stopped and run_end < outputs[-1] and (len(t) == 0 or t[-1] < run_end):
         t = np.append(t, run_end)
     W, E = flow.at(t)
     x, v, a = ls.Cx @ W, ls.Cv @ W, ls.Ca @ W
-    return t, _y_of(ode, W, E), (x, v, a, np.zeros((0, len(t))))
+    return t, _y_of(ode, W, E, E0), (x, v, a, np.zeros((0, len(t))))
 
 
-def _y_of(ode: ReducedODE, W: np.ndarray, E: np.ndarray) -> np.ndarray:
+def _y_of(ode: ReducedODE, W: np.ndarray, E: np.ndarray, E0) -> np.ndarray:
     lay = ode.layout
     y = lay.empty(W.shape[1])
     y[lay.motion] = W[: lay.n_motion]
-    y[lay.energies] = E
+    y[lay.energies] = E + np.asarray(E0)[:, None]
     return y
 
 
@@ -369,7 +583,11 @@ def _interp(F: np.ndarray, tau: np.ndarray) -> np.ndarray:
 
 
 # -- the time-stepping path -------------------------------------------------------------------
-def _run_ivp(ode, t_end, t_out, method, rtol, atol, builtin, events, progress) -> _Run:
+def _run_ivp(
+    ode, t0, t_end, t_out, method, rtol, atol, builtin, events, progress, at_zero=()
+) -> _Run:
+    """One segment from ``t0`` by ``solve_ivp``, to ``t_end`` or to the first guard crossing
+    (terminal events of solve_ivp)."""
     from scipy.integrate import solve_ivp  # here: the exact path never pays for its import
 
     options: dict = {}
@@ -401,10 +619,11 @@ def _run_ivp(ode, t_end, t_out, method, rtol, atol, builtin, events, progress) -
             progress(t)
         return dy
 
-    wrapped = [_wrap(ode, e) for e in events]
+    guards = _guards(ode)
+    wrapped = [_wrap(ode, e) for e in events] + _guard_events(ode, guards, at_zero)
     sol = solve_ivp(
         fun,
-        (0.0, t_end),
+        (t0, t_end),
         ode.y0,
         method=method,
         rtol=rtol,
@@ -425,19 +644,59 @@ def _run_ivp(ode, t_end, t_out, method, rtol, atol, builtin, events, progress) -
             "--method Radau, looser --rtol/--atol, or check the model's parameters"
         )
     run_end = float(sol.t[-1])
+    t_events = list(sol.t_events or [])
+    fired = [gd for gd, te in zip(guards, t_events[len(events) :]) if len(te)]
+    stopped = bool(fired) and sol.status == 1
     dense = sol.sol
     if t_out is None:
         t, Y = sol.t, sol.y
+        if stopped:
+            t, Y = t[:-1], Y[:, :-1]
     else:
-        t = t_out[t_out <= run_end]
-        if run_end < t_out[-1] and (len(t) == 0 or t[-1] < run_end):
+        inside = (t_out >= t0) & ((t_out < run_end) if stopped else (t_out <= run_end))
+        t = t_out[inside]
+        if not stopped and run_end < t_out[-1] and (len(t) == 0 or t[-1] < run_end):
             t = np.append(t, run_end)
-        Y = dense(t) if len(t) else np.zeros((len(ode.y0), 0))
-    user = {e.name: (te, ye) for e, te, ye in zip(events, sol.t_events or [], sol.y_events or [])}
-    run = _Run(t, Y, None, user=user)
+        Y = dense(t) if len(t) else ode.layout.empty(0)
+    user = {e.name: (te, ye) for e, te, ye in zip(events, t_events, sol.y_events or [])}
+    run = _Run(t, Y, None, user=user, start=t0)
+    if stopped:
+        run.stop = (run_end, sol.y[:, -1], fired)
     if builtin and len(sol.t) > 1:
         _locate_builtin_ivp(ode, run, builtin, sol, dense, run_end)
     return run
+
+
+def _guard_events(ode: ReducedODE, guards: list[_Guard], arm_at) -> list:
+    """One terminal solve_ivp event per guard (falling through zero); the guards of one
+    instant are computed once for all of them.  A guard at zero at the start that did not
+    fire there counts as below zero until it has risen above its level ``arm_at`` (see
+    _fire_at_start): its round-off, and the solver's error, around zero is no crossing."""
+    last: dict = {}
+    arm_at = np.zeros(len(guards)) if len(arm_at) == 0 else np.asarray(arm_at, dtype=float)
+    armed = arm_at <= 0
+
+    def values(t, y):
+        key = (t, y.tobytes())
+        if last.get("key") != key:
+            x, v, _, _ = ode.motion(np.array([t]), y[:, None])
+            last["key"], last["g"] = key, _guard_values(ode, x, v, np.array([t]))[:, 0]
+        return last["g"]
+
+    out = []
+    for k in range(len(guards)):
+
+        def f(t, y, k=k):
+            g = values(t, y)[k]
+            if not armed[k]:
+                if g <= arm_at[k]:
+                    return -1e-300
+                armed[k] = True
+            return g
+
+        f.terminal, f.direction = True, -1.0
+        out.append(f)
+    return out
 
 
 class _EventTable:
@@ -529,14 +788,14 @@ def _element_nodes(ode: ReducedODE) -> dict[str, tuple[int, int]]:
     }
 
 
-def _store(run: _Run, ev, times, values, flow: ExactFlow, value_row, run_end) -> None:
+def _store(run: _Run, ev, times, values, flow: ExactFlow, value_row, run_end, t0) -> None:
     if isinstance(ev, Rebound):
         run.rebounds[ev.node] = (times, values)
         return
     W, _ = flow.at(np.array([0.0, run_end]))
     ends = value_row @ W
     run.crush[ev.target] = CrushHistory(
-        ev.target, times, values, (0.0, float(ends[0])), (run_end, float(ends[1]))
+        ev.target, times, values, (t0, float(ends[0])), (t0 + run_end, float(ends[1]))
     )
 
 
@@ -549,8 +808,8 @@ def _store_ivp(run: _Run, ev, times, values, t0, v0, run_end, v_end) -> None:
         )
 
 
-def _bare(ode: ReducedODE, ev: Event) -> Callable[[float, np.ndarray], float]:
-    return lambda t, y: ev.function(t, Snapshot(ode, t, y))
+def _bare(ode: ReducedODE, ev: Event, t0: float = 0.0) -> Callable[[float, np.ndarray], float]:
+    return lambda t, y: ev.function(t + t0, Snapshot(ode, t + t0, y))
 
 
 def _auto_method(ode: ReducedODE) -> str:

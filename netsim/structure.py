@@ -108,8 +108,10 @@ def check_structure(dae: DAE, roles: Roles) -> None:
     anchored = np.zeros(n_comp, dtype=bool)
     anchored[label[roles.inertial]] = True
     anchored[label[roles.fixed]] = True
+    parked = np.zeros(n, dtype=bool)
+    parked[roles.parked] = True
     for comp in range(n_comp):
-        members = np.flatnonzero(label == comp)
+        members = np.flatnonzero((label == comp) & ~parked)
         if not anchored[comp] and len(members):
             names = names_of(dae, members)
             raise ReductionError(

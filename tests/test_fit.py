@@ -198,7 +198,7 @@ def _schema(capsys) -> str:
 
 
 def test_elastoplastic_fit_recovers_the_closed_form(tmp_path):
-    """The cheap residual (RK45 through the yield switch) against the closed form."""
+    """The fit (exact segments between the yield switches) against the closed form."""
     from netsim import spec
     from netsim.fit import fit
     from netsim.pulse import analyse, read_pulse
@@ -212,7 +212,7 @@ def test_elastoplastic_fit_recovers_the_closed_form(tmp_path):
     res = fit(model, data, mass=m)
     assert res.values["k"] == pytest.approx(k, rel=2e-3)
     assert res.values["F_y"] == pytest.approx(F_y, rel=2e-3)
-    assert res.rms_crush < 1e-4 and res.method == "RK45" and res.converged
+    assert res.rms_crush < 1e-4 and res.method == "exact" and res.converged
     assert res.evaluations < 100 and not res.warnings
     assert all(res.identifiable.values()) and not any(res.at_bound.values())
 

@@ -1,4 +1,4 @@
-"""The elasto-plastic spring: a nonlinear element with an internal state, against closed forms."""
+"""The elasto-plastic spring: yield as a mode, against closed forms on every method."""
 
 import numpy as np
 import pytest
@@ -16,12 +16,12 @@ def closed_form():
     t_m = t1 + v1 * M / FY
     C = FY / K + v1**2 * M / (2 * FY)
     rebound = -FY / np.sqrt(K * M)  # the elastic energy F_y^2 / 2k comes back as kinetic
-    return C, t_m, rebound
+    return C, t_m, rebound, t1
 
 
-# The yield law is non-smooth: LSODA (auto) and explicit Runge-Kutta follow it; BDF and Radau
-# stall at the onset of yield without an event that switches the law (not implemented yet).
-@pytest.mark.parametrize("method", ["auto", "DOP853"])
+# Yield is a mode with exact switching times: the exact path (auto) and every time-stepper,
+# the implicit BDF and Radau included, integrate smooth segments between the switches.
+@pytest.mark.parametrize("method", ["auto", "DOP853", "BDF", "Radau", "LSODA"])
 def test_elastoplastic_crush_and_rebound(method):
     net = (
         netsim.Network()
@@ -30,7 +30,14 @@ def test_elastoplastic_crush_and_rebound(method):
         .add("s", "elastoplastic-spring", "car", "pole", k=K, F_y=FY)
     )
     res = netsim.simulate(net, 0.3, dt=1e-4, method=method)
-    C, t_m, v_r = closed_form()
+    C, t_m, v_r, t_y = closed_form()
+    assert res.info["method"] == ("exact" if method == "auto" else method)
+    tr = res.transitions
+    assert [(x.old, x.new) for x in tr] == [("elastic", "yielding+"), ("yielding+", "elastic")]
+    assert tr[0].time == pytest.approx(t_y, rel=1e-12 if method == "auto" else 1e-7)
+    assert tr[1].time == pytest.approx(t_m, rel=1e-12 if method == "auto" else 1e-7)
+    # the permanent set: the crush less the elastic part F_y / k
+    assert res["s.permanent_set"][-1] == pytest.approx(C - FY / K, rel=1e-9)
     C_sim, t_sim = res.max_crush("car")
     assert C_sim == pytest.approx(C, rel=1e-6)
     assert t_sim == pytest.approx(t_m, rel=1e-6)
@@ -53,7 +60,7 @@ def test_elastoplastic_behind_a_zero_mass_joint():
         .add("s", "elastoplastic-spring", "joint", "pole", k=K, F_y=FY)
     )
     res = netsim.simulate(net, 0.3, dt=1e-4)
-    assert res.info["method"] == "RK45"  # auto: explicit RK for a non-smooth law
+    assert res.info["method"] == "exact"  # auto: every mode is linear
     assert res.energy_balance_error < 1e-6
     # the joint's balance: damper force equals spring force at every instant
     assert np.max(np.abs(res["c.f"] - res["s.f"])) < 1e-6 * FY

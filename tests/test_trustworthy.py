@@ -394,18 +394,31 @@ def test_elastoplastic_spring_behind_a_damped_joint():
     assert np.allclose(res["c.f"][yielding], 1e5, rtol=1e-6)
 
 
-def test_elastoplastic_springs_in_series_are_refused_with_the_node():
+@pytest.mark.parametrize("method", ["auto", "LSODA", "Radau"])
+def test_elastoplastic_springs_in_series_yield_one_after_the_other(method):
+    """Refused before yield became a mode; now the weaker spring yields while the other holds
+    its force elastically.
+    Closed form: the series stiffness k_s to F_b, then the constant force F_b to rest, then
+    the elastic rebound on k_s."""
+    m, v0, ka, fa, kb, fb = 873.0, 9.86, 1e6, 2e5, 2e6, 1.5e5
     net = (
         netsim.Network("ep")
-        .mass("car", 873.0, v0=9.86)
+        .mass("car", m, v0=v0)
         .node("joint")
         .fixed("pole")
-        .add("a", "elastoplastic-spring", "car", "joint", k=1e6, F_y=2e5)
-        .add("b", "elastoplastic-spring", "joint", "pole", k=2e6, F_y=1.5e5)
+        .add("a", "elastoplastic-spring", "car", "joint", k=ka, F_y=fa)
+        .add("b", "elastoplastic-spring", "joint", "pole", k=kb, F_y=fb)
     )
-    with pytest.raises(netsim.ReductionError, match="joint") as info:
-        netsim.simulate(net, 0.3)
-    assert info.value.nodes == ["joint"]
+    res = netsim.simulate(net, 0.3, dt=1e-4, method=method)
+    ks = ka * kb / (ka + kb)
+    x1 = fb / ks
+    crush = x1 + (0.5 * m * v0**2 - 0.5 * fb * x1) / fb
+    assert res.max_crush("car")[0] == pytest.approx(crush, rel=1e-7)
+    assert res.rebound("car")[0] == pytest.approx(-fb / np.sqrt(ks * m), rel=1e-7)
+    assert [(t.element, t.new) for t in res.transitions] == [("b", "yielding+"), ("b", "elastic")]
+    assert np.max(res["a.f"]) <= fb * (1 + 1e-9)  # a never yields
+    assert res["b.permanent_set"][-1] == pytest.approx(crush - x1, rel=1e-7)
+    assert res.energy_balance_error < 1e-7
 
 
 def test_inerter_between_two_zero_mass_nodes_is_refused_with_the_nodes():

@@ -28,6 +28,16 @@ vectorised numpy calls, never a Python loop per element.  A subclass declares:
    those forces with respect to node positions and velocities (sparse).
 8. ``stored_energy``, ``dissipated_power``, ``source_power``: its share of the energy account.
 9. ``mass_matrix``: its contribution to the network's mass matrix (inerters); none by default.
+10. ``declared_outputs``: the outputs it reports, with units (``ELEMENT.NAME`` result columns),
+    and ``declared_states``: its internal states, with units.
+11. Optionally, **discrete modes** (contact open or closed, elastic or yielding): ``modes`` names
+    them, ``held`` keeps each instance's mode and what its transitions remember (a permanent
+    set, the largest deflection), ``start_modes`` sets them from the initial motion,
+    ``guards`` gives ``n_guards`` functions per instance that trigger a transition when they
+    fall through zero, and ``transition`` applies one.  Within a mode the law is smooth (and
+    linear for a piecewise-linear element), so the run is a sequence of smooth segments; see
+    :mod:`netsim.solve`.  ``depends`` says which instances act through deflection and rate in
+    the present modes (an open contact acts through neither).
 
 :class:`TwoNodeElement` implements 7-9 from a scalar constitutive law ``law(d, rate, z, t)``, so a
 new spring or damper type is a parameter list and one or two formulas.  Third-party packages add
@@ -81,6 +91,15 @@ class Parameter:
         return None
 
 
+@dataclass(frozen=True)
+class Output:
+    """An output or internal state an element type declares: name, SI unit, meaning."""
+
+    name: str
+    unit: str
+    description: str
+
+
 DENSE_LIMIT = 64
 _g8 = np.polynomial.legendre.leggauss(8)
 _GAUSS8 = ((_g8[0] + 1) / 2, _g8[1] / 2)  # nodes and weights on [0, 1]
@@ -114,6 +133,10 @@ class Element:
     deflection_dependent: ClassVar[bool] = False
     linear: ClassVar[bool] = True
     n_states: ClassVar[int] = 0
+    declared_outputs: ClassVar[tuple[Output, ...]] = (Output("f", "N", "force"),)
+    declared_states: ClassVar[tuple[Output, ...]] = ()
+    modes: ClassVar[tuple[str, ...]] = ()
+    n_guards: ClassVar[int] = 0
 
     @property
     def time_invariant(self) -> bool:
@@ -130,9 +153,44 @@ class Element:
             for k, v in params.items()
         }
         self.n_nodes = n_nodes
+        # the discrete state of every instance (mode index and what transitions remember)
+        self.held: dict[str, np.ndarray] = {"mode": np.zeros(len(names), dtype=np.int64)}
 
     def __len__(self) -> int:
         return len(self.names)
+
+    # -- discrete modes (optional; see the module docstring) ------------------------------------
+    @property
+    def modal(self) -> bool:
+        return bool(self.modes)
+
+    @property
+    def mode(self) -> np.ndarray:
+        """Index into ``modes`` of every instance's present mode, (n_instances,)."""
+        return self.held["mode"]
+
+    def depends(self) -> tuple[np.ndarray, np.ndarray]:
+        """(deflection-dependent, rate-dependent) per instance in the present modes, bools."""
+        n = len(self)
+        return (
+            np.full(n, self.deflection_dependent, dtype=bool),
+            np.full(n, self.rate_dependent, dtype=bool),
+        )
+
+    def start_modes(self, x: np.ndarray, v: np.ndarray) -> None:
+        """Set ``held`` from the initial node positions and velocities (n_nodes,)."""
+
+    def guards(self, x: np.ndarray, v: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Guard functions of the present modes, (n_instances, n_guards, k): a transition
+        happens where one falls through zero.  Piecewise-linear types give guards affine in
+        the node motion, so the exact path locates them exactly."""
+        return np.ones((len(self), self.n_guards, x.shape[-1]))
+
+    def transition(self, i: int, guard: int, x: np.ndarray, v: np.ndarray) -> float:
+        """Apply the transition of instance ``i`` whose ``guard`` fell through zero at node
+        positions ``x`` and velocities ``v`` (n_nodes,); return the energy [J] its stored
+        energy loses at the switch (booked as dissipated, so the balance closes)."""
+        raise NotImplementedError
 
     # -- internal states ----------------------------------------------------------------------
     def initial_state(self) -> np.ndarray:
@@ -191,6 +249,10 @@ class TwoNodeElement(Element):
     """
 
     ports: ClassVar[tuple[str, ...]] = ("from", "to")
+    declared_outputs: ClassVar[tuple[Output, ...]] = (
+        Output("f", "N", "force, compression positive"),
+        Output("d", "m", "deflection x_from - x_to"),
+    )
 
     def __init__(
         self, names: list[str], nodes: np.ndarray, params: dict[str, Any], n_nodes: int

@@ -1,0 +1,235 @@
+"""Elements with discrete modes: unilateral contact (SI units, signs as in ``base``).
+
+Each mode's law is smooth (here linear), and a transition happens where a guard falls through
+zero; the run loop of :mod:`netsim.solve` integrates from one transition to the next.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+
+from netsim.elements.base import Output, Parameter, TwoNodeElement, register
+
+
+@register
+class Contact(TwoNodeElement):
+    """Unilateral contact: a spring ``k`` [N/m] and damper ``c`` [N s/m] that push, never pull.
+
+    Penetration ``p = d - gap`` [m] with ``d = x_from - x_to``; a positive ``gap`` is a
+    clearance, a negative one an initial interference.  Closed: ``f = k p + c rate`` [N],
+    compression positive.  Open: ``f = 0`` exactly.  The contact opens where its force falls
+    through zero (not where the penetration does: a damped contact lets go while it is still
+    compressed, and the energy ``k p^2 / 2`` its spring still holds is lost as heat, as the
+    massless contact zone relaxes without touching), and closes where the penetration rises
+    through zero.  Outputs: ``mode`` (0 open, 1 closed) and ``penetration`` [m].
+    """
+
+    type_name = "contact"
+    parameters = (
+        Parameter("k", "N/m", "contact stiffness", positive=True),
+        Parameter("c", "N*s/m", "contact damping", default=0.0, minimum=0.0),
+        Parameter("gap", "m", "clearance (negative: initial interference)", default=0.0),
+    )
+    deflection_dependent: ClassVar[bool] = True
+    rate_dependent: ClassVar[bool] = True
+    modes = ("open", "closed")
+    n_guards = 1
+    declared_outputs = (
+        *TwoNodeElement.declared_outputs,
+        Output("mode", "", "0 open, 1 closed"),
+        Output("penetration", "m", "d - gap (touching while the contact is closed)"),
+    )
+
+    def _closed(self) -> np.ndarray:
+        return (self.mode == 1)[:, None]
+
+    def _force(self, d, rate):
+        return self.p["k"] * (d - self.p["gap"]) + self.p["c"] * rate
+
+    def law(self, d, rate, z, t):
+        return np.where(self._closed(), self._force(d, rate), 0.0)
+
+    def law_jacobian(self, d, rate, z, t):
+        closed = self._closed()
+        return np.where(closed, self.p["k"], 0.0), np.where(closed, self.p["c"], 0.0)
+
+    def depends(self):
+        closed = self.mode == 1
+        return closed, closed & (self.p["c"][:, 0] > 0)
+
+    def start_modes(self, x, v):
+        d, rate = self.A @ x, self.A @ v
+        p = d - self.p["gap"][:, 0]
+        f = self._force(d[:, None], rate[:, None])[:, 0]
+        closed = ((p > 0) & (f >= 0)) | ((p == 0) & (rate > 0))
+        self.held["mode"] = closed.astype(np.int64)
+
+    def guards(self, x, v, t):
+        d, rate = self.A @ x, self.A @ v
+        g = np.where(self._closed(), self._force(d, rate), -(d - self.p["gap"]))
+        return g[:, None, :]
+
+    def transition(self, i, guard, x, v):
+        if self.mode[i] == 1:
+            p = float(self.A[i] @ x) - float(self.p["gap"][i, 0])
+            self.mode[i] = 0
+            return 0.5 * float(self.p["k"][i, 0]) * p * p
+        self.mode[i] = 1
+        return 0.0
+
+    def stored_energy(self, x, z):
+        p = self.A @ x - self.p["gap"]
+        return np.sum(np.where(self._closed(), 0.5 * self.p["k"] * p**2, 0.0), axis=0)
+
+    def dissipated_power(self, x, v, z, t):
+        rate = self.A @ v
+        return np.sum(np.where(self._closed(), self.p["c"] * rate**2, 0.0), axis=0)
+
+    def outputs(self, x, v, a, z, t):
+        out = super().outputs(x, v, a, z, t)
+        out["mode"] = np.repeat(self.mode[:, None].astype(float), x.shape[1], axis=1)
+        out["penetration"] = out["d"] - self.p["gap"]
+        return out
+
+
+@register
+class CrushSpring(TwoNodeElement):
+    """A crush zone: a measured loading curve, elastic unloading and reloading, never pulling.
+
+    ``curve`` [m, N]: the loading force-deflection curve (deflections strictly increasing),
+    interpolated monotonically (PCHIP) and held at its end values beyond the table; ``scale``
+    [-] multiplies its forces (for fitting); ``k_unload`` [N/m] the unloading stiffness.
+    Deflection ``d = x_from - x_to`` [m], force compression positive.  Modes:
+
+    * ``loading``: ``f = scale F(d)`` while ``d`` is the largest deflection reached;
+    * ``unloading``: ``f = k_unload (d - d_p)`` after the deflection rate reverses at
+      ``d_max``, with the permanent crush ``d_p = d_max - scale F(d_max) / k_unload``; it
+      reloads along the same line and loads the curve again beyond ``d_max``;
+    * ``open``: ``f = 0`` once unloaded to zero force (the bodies separate); it closes again
+      where ``d`` rises through ``d_p``.
+
+    Energy: ``f^2 / (2 k_unload)`` is stored (what unloading gives back), the rest of the work
+    of loading is dissipated, so a loading-unloading cycle dissipates the area of its loop.
+    Outputs: ``mode`` (0 loading, 1 unloading, 2 open), ``max_deflection`` and
+    ``permanent_crush`` [m].
+    """
+
+    type_name = "crush-spring"
+    parameters = (
+        Parameter("curve", "", "loading force-deflection curve [m, N]", kind="curve"),
+        Parameter("k_unload", "N/m", "unloading and reloading stiffness", positive=True),
+        Parameter("scale", "", "factor on the curve's forces", default=1.0, positive=True),
+    )
+    deflection_dependent: ClassVar[bool] = True
+    modes = ("loading", "unloading", "open")
+    n_guards = 2
+    declared_outputs = (
+        *TwoNodeElement.declared_outputs,
+        Output("mode", "", "0 loading, 1 unloading or reloading, 2 open"),
+        Output("max_deflection", "m", "largest deflection reached"),
+        Output("permanent_crush", "m", "deflection at which it unloads to zero force"),
+    )
+
+    def __init__(self, names, nodes, params, n_nodes):
+        from scipy.interpolate import PchipInterpolator
+
+        super().__init__(names, nodes, params, n_nodes)
+        self._curves = [PchipInterpolator(*np.asarray(c, dtype=float)) for c in params["curve"]]
+        self._slopes = [c.derivative() for c in self._curves]
+        self._ends = [(float(c.x[0]), float(c.x[-1])) for c in self._curves]
+        self.held["d_max"] = np.zeros(len(names))
+        self.held["d_p"] = np.zeros(len(names))
+
+    @property
+    def linear(self) -> bool:  # type: ignore[override]
+        return not np.any(self.mode == 0)
+
+    def _table(self, d: np.ndarray, slope: bool = False) -> np.ndarray:
+        """``scale F(d)`` [N] (or its slope [N/m]) per instance (rows) at deflections d [m];
+        beyond the table the force holds its end value (the slope is zero)."""
+        out = np.empty(np.shape(d))
+        for i, (lo, hi) in enumerate(self._ends):
+            di = np.clip(d[i], lo, hi)
+            if slope:
+                out[i] = np.where((d[i] >= lo) & (d[i] <= hi), self._slopes[i](di), 0.0)
+            else:
+                out[i] = self._curves[i](di)
+        return self.p["scale"] * out
+
+    def loading_force(self, d: np.ndarray) -> np.ndarray:
+        """``scale F(d)`` [N] per instance (rows) at deflections d [m] (rows)."""
+        return self._table(np.atleast_2d(d))
+
+    def _elastic(self, d):
+        return self.p["k_unload"] * (d - self.held["d_p"][:, None])
+
+    def law(self, d, rate, z, t):
+        mode = self.mode[:, None]
+        loading = self.loading_force(d) if np.any(self.mode == 0) else 0.0
+        return np.select([mode == 0, mode == 1], [loading, self._elastic(d)], 0.0)
+
+    def law_jacobian(self, d, rate, z, t):
+        mode = self.mode[:, None]
+        slope = self._table(d, slope=True) if np.any(self.mode == 0) else 0.0
+        return np.select([mode == 0, mode == 1], [slope, self.p["k_unload"]], 0.0), 0.0
+
+    def depends(self):
+        return self.mode != 2, np.zeros(len(self), dtype=bool)
+
+    def start_modes(self, x, v):
+        d, rate = self.A @ x, self.A @ v
+        loading = (rate > 0) & (d >= 0)
+        self.held["mode"] = np.where(loading, 0, 2)
+        self.held["d_max"] = np.maximum(d, 0.0)
+        self.held["d_p"] = np.where(loading, 0.0, np.maximum(d, 0.0))
+
+    def guards(self, x, v, t):
+        d, rate = self.A @ x, self.A @ v
+        mode = self.mode[:, None]
+        one = np.ones_like(d)
+        first = np.select(
+            [mode == 0, mode == 1], [rate, self.held["d_max"][:, None] - d],
+            self.held["d_p"][:, None] - d,
+        )
+        second = np.where(mode == 1, self._elastic(d), one)
+        return np.stack([first, second], axis=1)
+
+    def transition(self, i, guard, x, v):
+        mode = int(self.mode[i])
+        if mode == 0:  # the crush stops growing: unload from the top of the curve
+            d = float(self.A[i] @ x)
+            f = float(self.loading_force(np.full((len(self), 1), d))[i, 0])
+            self.held["d_max"][i] = d
+            self.held["d_p"][i] = d - f / float(self.p["k_unload"][i, 0])
+            self.mode[i] = 1
+        elif mode == 1:
+            self.mode[i] = 0 if guard == 0 else 2
+        else:
+            self.mode[i] = 1
+        return 0.0
+
+    def stored_energy(self, x, z):
+        f = self.law(self.A @ x, None, z, None)
+        return np.sum(f**2 / (2 * self.p["k_unload"]), axis=0)
+
+    def dissipated_power(self, x, v, z, t):
+        if not np.any(self.mode == 0):
+            return 0.0
+        d, rate = self.A @ x, self.A @ v
+        f = self.loading_force(d)
+        slope = self._table(d, slope=True)
+        power = f * rate * (1.0 - slope / self.p["k_unload"])
+        return np.sum(np.where(self.mode[:, None] == 0, power, 0.0), axis=0)
+
+    def outputs(self, x, v, a, z, t):
+        out = super().outputs(x, v, a, z, t)
+        loading = self.mode[:, None] == 0
+        d = out["d"]
+        out["mode"] = np.repeat(self.mode[:, None].astype(float), x.shape[1], axis=1)
+        out["max_deflection"] = np.where(loading, d, self.held["d_max"][:, None])
+        out["permanent_crush"] = np.where(
+            loading, d - out["f"] / self.p["k_unload"], self.held["d_p"][:, None]
+        )
+        return out
