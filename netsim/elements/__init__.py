@@ -1,6 +1,6 @@
 """Element types.  Importing this package registers the built-in ones."""
 
-from netsim.elements import linear, nonlinear, sources  # noqa: F401  (registration side effect)
+from netsim.elements import contact, linear, nonlinear, sources  # noqa: F401  (registration)
 from netsim.elements.base import (
     Element,
     Parameter,
