@@ -554,7 +554,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
     except FitError as exc:  # the fit ran but means nothing: a failure, not a usage error
         print(f"netsim: error: {exc}", file=sys.stderr)
         return 1
-    _write_atomic(out, lambda p: Path(p).write_text(result.model.to_yaml()))
+    _write_atomic(out, lambda p: Path(p).write_text(result.model.to_yaml(out)))
     if args.json:
         print(json.dumps({**result.as_dict(), "v0": data.v0, "out": out}, indent=2))
         for w in result.warnings:

@@ -172,6 +172,11 @@ def current_value(model: Model, name: str) -> float:
     if len(parts) == 3 and parts[0] == "elements" and parts[1] in net.elements:
         params = net.elements[parts[1]].params
         if parts[2] in params:
+            if np.ndim(params[parts[2]]):
+                raise NetsimError(
+                    f"cannot fit '{name}': it is a curve, not a number (fit a number that "
+                    "scales it, such as a crush-spring's scale)"
+                )
             return float(params[parts[2]])
     if len(parts) == 3 and parts[0] == "nodes" and parts[1] in net.nodes:
         node = net.nodes[parts[1]]

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from netsim.curves import CurveError, key_path, read_curve
 from netsim.elements import element_type
 from netsim.elements.base import Element
 from netsim.errors import NetsimError
@@ -200,7 +201,12 @@ class Network:
 
 
 def check_params(name: str, cls: type[Element], given: dict[str, Any]) -> dict[str, Any]:
-    """Complete ``given`` with defaults and check names and bounds; return the SI values."""
+    """Complete ``given`` with defaults and check names and bounds; return the SI values.
+
+    A ``kind="curve"`` parameter takes a mapping ``{deflection: [...], force: [...]}`` or
+    ``{file: PATH}`` (relative to the working directory), an array-like (2, n) or a pair
+    ``(deflections, forces)`` in SI, and becomes a float array (2, n) (:mod:`netsim.curves`).
+    """
     declared = {p.name: p for p in cls.parameters}
     extra = sorted(set(given) - set(declared))
     if extra:
@@ -219,7 +225,15 @@ def check_params(name: str, cls: type[Element], given: dict[str, Any]) -> dict[s
                 f"element '{name}' ({cls.type_name}): missing parameter '{pname}' "
                 f"({par.description}, {par.unit})"
             )
-        if isinstance(value, str):
+        if par.kind == "curve":
+            try:
+                value = read_curve(value)
+            except CurveError as exc:
+                raise NetsimError(
+                    f"element '{name}' ({cls.type_name}): {key_path((pname, *exc.path))}: "
+                    f"{exc.message}"
+                ) from None
+        elif isinstance(value, str):
             try:
                 value = to_si(value, par.unit)
             except NetsimError as exc:

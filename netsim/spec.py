@@ -41,6 +41,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal, NoReturn
 
+import numpy as np
 import yaml
 from pydantic import (
     BaseModel,
@@ -49,11 +50,13 @@ from pydantic import (
     Field,
     StrictBool,
     ValidationError,
+    WithJsonSchema,
     create_model,
 )
 from yaml.constructor import SafeConstructor
 from yaml.resolver import Resolver
 
+from netsim import curves
 from netsim.elements import element_types
 from netsim.errors import NetsimError
 from netsim.network import Network
@@ -74,6 +77,19 @@ Quantity = Annotated[
     Field(description="an SI number, a quantity string such as '35 km/h', or a parameter name"),
 ]
 Tolerance = Annotated[float, Field(gt=0, allow_inf_nan=False), BeforeValidator(_no_bool)]
+
+
+def _mapping(value: Any) -> Any:
+    # the forms and values are read by netsim.curves when the network is built, with the lines
+    if not isinstance(value, dict):
+        raise ValueError(
+            "a curve is a mapping: {deflection: [0 m, 0.1 m, ...], force: [0 N, 150 kN, ...]} "
+            f"or {{file: PATH}}, got {shorten(value)}"
+        )
+    return value
+
+
+Curve = Annotated[dict[str, Any], BeforeValidator(_mapping), WithJsonSchema(curves.JSON_SCHEMA)]
 
 
 class NodeSpec(BaseModel):
@@ -125,8 +141,12 @@ def _spec_models(types: tuple) -> dict[str, type[BaseModel]]:
                 Field(alias=port, description=f"node on port '{port}'"),
             )
         for p in cls.parameters:
-            desc = f"{p.description} [{p.unit or '-'}]"
             default = ... if p.default is None else p.default
+            if p.kind == "curve":
+                desc = f"{p.description} [deflection m, force N]"
+                fields[p.name] = (Curve, Field(default, description=desc))
+                continue
+            desc = f"{p.description} [{p.unit or '-'}]"
             fields[p.name] = (Quantity, Field(default, description=desc))
         models[name] = create_model(
             f"{cls.__name__}Spec",
@@ -406,12 +426,20 @@ class Model:
         return self._quantity_at(value, unit, self.where(*path))
 
     def _quantity_at(self, value: Any, unit: str, where: str) -> float:
+        try:
+            return self._si(value, unit)
+        except NetsimError as exc:
+            raise exc.located(where) from None
+
+    def _si(self, value: Any, unit: str) -> float:
+        """``value`` (number, quantity string or parameter name) in SI ``unit``; the error
+        names no place."""
         params = self.spec.parameters
         if isinstance(value, str) and value.strip() in params:
             value = params[value.strip()]
         try:
             return to_si(value, unit)
-        except NetsimError as exc:
+        except NetsimError:
             if isinstance(value, str) and value.strip().isidentifier():
                 close = difflib.get_close_matches(value.strip(), list(params), n=1)
                 hint = (
@@ -419,8 +447,28 @@ class Model:
                     if close
                     else (f"declare it under parameters (known: {', '.join(params) or 'none'})")
                 )
-                raise NetsimError(f"unknown parameter '{value}' ({hint})", where) from None
-            raise exc.located(where) from None
+                raise NetsimError(f"unknown parameter '{value}' ({hint})") from None
+            raise
+
+    @property
+    def folder(self) -> Path:
+        """The folder relative paths in the model (a curve's ``file:``) start from: the model
+        file's, or the working directory for a model that comes from no file."""
+        if self.source.startswith("<") and self.source.endswith(">"):
+            return Path.cwd()
+        return Path(self.source).parent
+
+    def curve(self, value: Any, *path: Any) -> np.ndarray:
+        """The curve ``value`` at key ``path`` as an array (2, n) in SI (see
+        :mod:`netsim.curves`); errors name ``file:line elements.E.curve.force[2]``."""
+        try:
+            return curves.read_curve(value, self.folder, self._si)
+        except curves.CurveError as exc:
+            full = (*path, *exc.path)
+            dotted = ".".join(map(str, full))
+            loc = self.where(*full)
+            where = loc[: len(loc) - len(dotted)] + curves.key_path(full)
+            raise NetsimError(exc.message, where) from None
 
     # -- building -------------------------------------------------------------------------------
     def network(self) -> Network:
@@ -466,9 +514,12 @@ class Model:
                         f"unknown node '{node}' ({hint}known: {', '.join(spec.nodes)})",
                         self.where("elements", name, port),
                     )
-            params = {}
+            params: dict[str, Any] = {}
             for p in cls.parameters:
                 raw = getattr(el, p.name)
+                if p.kind == "curve":
+                    params[p.name] = self.curve(raw, "elements", name, p.name)
+                    continue
                 params[p.name] = self.quantity(raw, p.unit, "elements", name, p.name)
                 problem = p.check(params[p.name])
                 if problem:
@@ -585,9 +636,33 @@ class Model:
     def to_dict(self) -> dict[str, Any]:
         return self.spec.model_dump(by_alias=True, exclude_none=True, mode="json")
 
-    def to_yaml(self) -> str:
-        """The model as YAML; loading it gives the same spec."""
-        return yaml.safe_dump(self.to_dict(), sort_keys=False, allow_unicode=True)
+    def to_yaml(self, path: str | Path | None = None) -> str:
+        """The model as YAML; loading it gives the same spec.
+
+        ``path``: where the text will be written.  A relative ``file:`` of a curve starts at
+        the model's folder; it is rewritten relative to ``path``'s folder (absolute where no
+        relative path leads there), so the written model still finds its CSV.
+        """
+        data = self.to_dict()
+        if path is not None:
+            self._rebase_files(data, Path(os.path.abspath(path)).parent)
+        return yaml.safe_dump(data, sort_keys=False, allow_unicode=True)
+
+    def _rebase_files(self, data: dict[str, Any], folder: Path) -> None:
+        types = element_types()
+        for el in data.get("elements", {}).values():
+            for p in types[el["type"]].parameters:
+                value = el.get(p.name)
+                if p.kind != "curve" or not isinstance(value, dict):
+                    continue
+                file = value.get("file")
+                if not isinstance(file, str) or Path(os.path.expanduser(file)).is_absolute():
+                    continue
+                target = os.path.abspath(curves.resolve(file, self.folder))
+                try:
+                    value["file"] = Path(os.path.relpath(target, folder)).as_posix()
+                except ValueError:  # another drive (Windows): no relative path exists
+                    value["file"] = target
 
     def with_overrides(self, assignments: list[str]) -> Model:
         """A copy with ``NAME=VALUE`` assignments applied: a parameter name, or a dotted key
@@ -799,12 +874,13 @@ def from_network(net: Network, t_end: float, dt: float | None = None) -> Model:
     for el in net.elements.values():
         d = {"type": types[el.type]}
         d.update(dict(zip(el.type.ports, el.nodes)))
+        kinds = {p.name: p.kind for p in el.type.parameters}
         for k, v in el.params.items():
             if callable(v):
                 raise NetsimError(
                     f"element '{el.name}': a function of time cannot be written to YAML"
                 )
-            d[k] = v
+            d[k] = curves.to_mapping(v) if kinds.get(k) == "curve" else v
         elements[el.name] = d
     sim: dict[str, Any] = {"t_end": t_end}
     if dt is not None:

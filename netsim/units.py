@@ -153,6 +153,23 @@ def _factor(unit: str, target: str) -> float:
     return float(ureg.Quantity(1.0, source).to(goal).magnitude)
 
 
+def unit_factor(unit: Any, target: str) -> float:
+    """The SI value of one ``unit`` (a unit text such as ``"mm"``) in ``target`` (``"m"``):
+    read by the grammar, then pint; a wrong dimension is a :class:`NetsimError`."""
+    text = unit.strip() if isinstance(unit, str) else ""
+    if not text or len(text) > MAX_QUANTITY_CHARS or not _unit_ok(text):
+        raise NetsimError(
+            f"cannot read {shorten(unit)} as a unit (write unit names joined by *, / or spaces, "
+            "e.g. mm, kN or N*s/m)"
+        )
+    try:
+        return _factor(text, target)
+    except NetsimError as exc:
+        if exc.message.startswith("has units"):
+            raise NetsimError(f"'{text}' {exc.message}") from None
+        raise
+
+
 def to_si(value: Any, unit: str) -> float:
     """``value`` (number or quantity string) in the SI unit ``unit`` (``""``: dimensionless)."""
     if isinstance(value, bool):
