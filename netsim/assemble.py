@@ -152,7 +152,8 @@ def _group_elements(net: Network, index: dict[str, int]) -> list[Element]:
         params = {}
         for p in cls.parameters:
             values = [e.params[p.name] for e in items]
-            params[p.name] = values if p.kind == "function" else np.array(values, dtype=float)
+            listed = p.kind in ("function", "curve")  # one object per instance
+            params[p.name] = values if listed else np.array(values, dtype=float)
         groups.append(cls(names, nodes.reshape(len(items), len(cls.ports)), params, len(index)))
     return groups
 

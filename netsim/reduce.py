@@ -402,8 +402,10 @@ def _factor_mass(dae: DAE, inertial: np.ndarray, M_II: sp.csc_matrix):
 
 def _check_algebraic_attachments(dae: DAE, roles: Roles) -> bool:
     """Refuse internal-state elements on algebraic nodes (their rates need the node's velocity,
-    which the reduction eliminates); say whether a source works on one (see derivatives)."""
-    from netsim.elements.base import Element
+    which the reduction eliminates); say whether a source works on one, or an element whose
+    power is not that of a plain spring (a yielding spring dissipates at the node's
+    velocity): see derivatives."""
+    from netsim.elements.base import Element, TwoNodeElement
 
     algebraic = np.zeros(dae.n_nodes, dtype=bool)
     algebraic[roles.algebraic] = True
@@ -421,7 +423,13 @@ def _check_algebraic_attachments(dae: DAE, roles: Roles) -> bool:
                 "reduction eliminates: give the node a small mass, or a damper",
                 nodes,
             )
-        power = power or type(g).source_power is not Element.source_power
+        cls = type(g)
+        power = (
+            power
+            or cls.source_power is not Element.source_power
+            or cls.dissipated_power
+            not in (Element.dissipated_power, TwoNodeElement.dissipated_power)
+        )
     return power
 
 

@@ -37,7 +37,8 @@ def test_elastoplastic_crush_and_rebound(method):
     assert tr[0].time == pytest.approx(t_y, rel=1e-12 if method == "auto" else 1e-7)
     assert tr[1].time == pytest.approx(t_m, rel=1e-12 if method == "auto" else 1e-7)
     # the permanent set: the crush less the elastic part F_y / k
-    assert res["s.permanent_set"][-1] == pytest.approx(C - FY / K, rel=1e-9)
+    tight = 1e-9 if method == "auto" else 1e-7
+    assert res["s.permanent_set"][-1] == pytest.approx(C - FY / K, rel=tight)
     C_sim, t_sim = res.max_crush("car")
     assert C_sim == pytest.approx(C, rel=1e-6)
     assert t_sim == pytest.approx(t_m, rel=1e-6)

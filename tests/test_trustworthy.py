@@ -409,7 +409,8 @@ def test_elastoplastic_springs_in_series_yield_one_after_the_other(method):
         .add("a", "elastoplastic-spring", "car", "joint", k=ka, F_y=fa)
         .add("b", "elastoplastic-spring", "joint", "pole", k=kb, F_y=fb)
     )
-    res = netsim.simulate(net, 0.3, dt=1e-4, method=method)
+    # to 0.25 s: the undamped rebound comes back to the same crush at 0.296 s
+    res = netsim.simulate(net, 0.25, dt=1e-4, method=method)
     ks = ka * kb / (ka + kb)
     x1 = fb / ks
     crush = x1 + (0.5 * m * v0**2 - 0.5 * fb * x1) / fb
