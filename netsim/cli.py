@@ -197,10 +197,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+MAX_TRANSITIONS_SHOWN = 50
+
+
 def summary(name: str, net, res) -> str:
     """The table ``netsim simulate`` prints for every mass: the maximum (largest) crush and its
-    time, the first peak and its time, the rebound velocity and its time; then the energy
-    balance, and the solver's warnings and fallbacks."""
+    time, the first peak and its time, the rebound velocity and its time; then the mode
+    transitions (time, element, old and new mode), the energy balance, and the solver's
+    warnings and fallbacks."""
     lines = [
         f"{name}: {len(net.nodes)} nodes, {len(net.elements)} elements, "
         f"method {res.info.get('method')}, t_end {res.t[-1]:g} s",
@@ -222,6 +226,17 @@ def summary(name: str, net, res) -> str:
             f"{num(v_r, '.4f'):>17}{num(t_r, '.2f', 1e3):>10}"
             + ("   (still rising at the end of the run)" if res.max_crush_at_end(m) else "")
         )
+    if res.transitions:
+        lines.append(f"{len(res.transitions)} mode transition(s):")
+        lines.append(f"  {'t [ms]':>12}  {'element':<16}{'old mode':<14}new mode")
+        shown = res.transitions[:MAX_TRANSITIONS_SHOWN]
+        for tr in shown:
+            lines.append(f"  {tr.time * 1e3:>12.6f}  {tr.element:<16}{tr.old:<14}{tr.new}")
+        if len(res.transitions) > len(shown):
+            lines.append(
+                f"  ... and {len(res.transitions) - len(shown)} more (all of them in --out "
+                "FILE.json, key transitions)"
+            )
     lines.append(f"energy balance error: {res.energy_balance_error:.2e} (relative)")
     if "fallback" in res.info:
         lines.append(f"note: {res.info['fallback']}")
@@ -260,6 +275,13 @@ def cmd_elements(args: argparse.Namespace) -> int:
         for p in cls.parameters:
             default = "required" if p.default is None else f"default {p.default:g}"
             print(f"    {p.name:<8} [{p.unit or '-'}]  {p.description}; {default}")
+        if cls.modes:
+            print(f"    modes: {', '.join(cls.modes)}")
+        outputs = ", ".join(f"{o.name} [{o.unit or '-'}]" for o in cls.declared_outputs)
+        print(f"    outputs: {outputs}")
+        if cls.declared_states:
+            states = ", ".join(f"{o.name} [{o.unit or '-'}]" for o in cls.declared_states)
+            print(f"    internal states: {states}")
     return 0
 
 

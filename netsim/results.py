@@ -233,7 +233,9 @@ class Results:
     source_work, constant in exact arithmetic) [J]; ``events``: event name -> times [s]
     (``crush_peak:TARGET``, ``rebound:NODE`` and the user's events); ``event_data``: for user
     events, every free node's ``NODE.x`` and ``NODE.v`` at each; ``crush``: target ->
-    :class:`~netsim.events.CrushHistory`; ``masses``: names of the nodes that carry mass.
+    :class:`~netsim.events.CrushHistory`; ``masses``: names of the nodes that carry mass;
+    ``transitions``: every change of an element's mode (:class:`~netsim.events.Transition`:
+    time [s], element, old and new mode), in time order.
     """
 
     t: np.ndarray
@@ -417,11 +419,13 @@ class Results:
 
     def to_json(self, path: str | Path) -> None:
         """Write ``{"t": [...], NAME: [...], "energy": {...}, "events": {...}, "summary":
-        {...}, "info": {...}}`` (``summary``: :meth:`key_figures`; ``info``: method, tolerances,
-        warnings)."""
+        {...}, "transitions": [...], "info": {...}}`` (``summary``: :meth:`key_figures`;
+        ``transitions``: ``{"t", "element", "old_mode", "new_mode"}`` per mode change; ``info``:
+        method, tolerances, warnings)."""
         out = {"t": self.t.tolist(), **{k: v.tolist() for k, v in self.data.items()}}
         out["energy"] = {k: v.tolist() for k, v in self.energy.items()}
         out["events"] = {k: np.asarray(v).tolist() for k, v in self.events.items()}
         out["summary"] = self.key_figures()
+        out["transitions"] = [tr.as_dict() for tr in self.transitions]
         out["info"] = {k: v for k, v in self.info.items()}
         Path(path).write_text(json.dumps(out))
