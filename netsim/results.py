@@ -2,7 +2,8 @@
 
 Names: ``t`` [s]; for every free node ``NODE.x`` [m], ``NODE.v`` [m/s], ``NODE.a`` [m/s^2]; for
 every element ``ELEMENT.f`` [N] (compression positive) and, for two-node elements,
-``ELEMENT.d`` [m] (``x_from - x_to``).  Energies in J.
+``ELEMENT.d`` [m] (``x_from - x_to``), then every other output its type declares
+(``declared_outputs``: ``ELEMENT.mode``, ``ELEMENT.permanent_set``, ...).  Energies in J.
 """
 
 from __future__ import annotations
