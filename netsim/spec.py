@@ -623,7 +623,7 @@ class Model:
             nonlinear = [
                 f"'{el.name}' ({el.type.type_name})"
                 for el in net.elements.values()
-                if not el.type.linear or el.type.n_states
+                if el.type.linear is not True or el.type.n_states  # a property: per mode
             ]
             culprits = f": {', '.join(nonlinear[:3])}" if nonlinear else ""
             raise NetsimError(

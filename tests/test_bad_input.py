@@ -257,23 +257,23 @@ def test_simulate_section_and_values_refused_by_validate_and_simulate(
     assert re.search(expected, err), err
 
 
-ELASTOPLASTIC = """\
+NONLINEAR = """\
 name: ep
 nodes:
   car: {mass: 873 kg, v0: 9.86 m/s}
   pole: {fixed: true}
 elements:
-  crush: {type: elastoplastic-spring, from: car, to: pole, k: 500 kN/m, F_y: 120 kN}
+  crush: {type: elastic-gap, from: car, to: pole, k: 500 kN/m, c: 10 kN*s/m}
 simulate: {t_end: 0.3 s, dt: 1 ms, method: exact}
 """
 
 
 def test_exact_on_a_nonlinear_network_is_located(tmp_path, capsys):
-    err = run_both(tmp_path, capsys, ELASTOPLASTIC)
+    err = run_both(tmp_path, capsys, NONLINEAR)
     assert "model.yaml:7 simulate.method: method 'exact' needs a linear" in err
-    assert "'crush' (elastoplastic-spring)" in err
+    assert "'crush' (elastic-gap)" in err
     path = tmp_path / "model.yaml"
-    path.write_text(ELASTOPLASTIC.replace(", method: exact", ""))
+    path.write_text(NONLINEAR.replace(", method: exact", ""))
     assert main(["simulate", str(path), "--method", "exact"]) == 2
     assert "netsim: error: --method: method 'exact' needs a linear" in capsys.readouterr().err
 
