@@ -13,7 +13,8 @@ The assembler never looks at what an element is; it only calls the contract of
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -40,6 +41,8 @@ class DAE:
     depends_x: sp.csr_matrix  # structural: balance of row node involves x of column node
     depends_v: sp.csr_matrix  # structural: ... involves v of column node
     element_slices: list[tuple[Element, slice]]  # where each group's states sit in z
+    # driven nodes: index -> PrescribedMotion (their rows of ``fixed`` are True: no unknowns)
+    prescribed: dict[int, Any] = field(default_factory=dict)
 
     @property
     def n_nodes(self) -> int:
@@ -128,6 +131,15 @@ class DAE:
             diss = diss + g.dissipated_power(x, v, zg, t)
             src = src + g.source_power(x, v, zg, t)
         return diss, src
+
+    def driven_power(self, v, a, F) -> np.ndarray:
+        """Power [W] the drivers of prescribed nodes deliver, (k,): their reaction force
+        ``m a - F`` (what it takes to move the node so, against the network's forces ``F``)
+        times the node's velocity."""
+        total = np.zeros(v.shape[-1])
+        for i in self.prescribed:
+            total += (self.mass[i] * a[i] - F[i]) * v[i]
+        return total
 
     def kinetic_energy(self, v: np.ndarray) -> np.ndarray:
         """Kinetic energy v^T M v / 2 [J], (k,)."""
@@ -221,7 +233,7 @@ def assemble(net: Network) -> DAE:
         name=net.name,
         node_names=names,
         mass=mass,
-        fixed=np.array([nd.fixed for nd in nodes]),
+        fixed=np.array([nd.fixed or nd.prescribed is not None for nd in nodes]),
         x0=x0,
         v0=v0,
         x0_given=np.array([nd.x0 is not None for nd in nodes]),
@@ -231,4 +243,5 @@ def assemble(net: Network) -> DAE:
         depends_x=dx,
         depends_v=dv,
         element_slices=slices,
+        prescribed={i: nd.prescribed for i, nd in enumerate(nodes) if nd.prescribed is not None},
     )

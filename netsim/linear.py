@@ -44,8 +44,12 @@ BARY = 1.0 / np.prod(_d, axis=1)  # barycentric weights of polynomial interpolat
 
 
 def is_lti(ode: ReducedODE) -> bool:
-    """True when ``ode`` is linear, time-invariant and has no internal element states."""
-    return ode.linear and ode.nz == 0 and all(g.time_invariant for g in ode.dae.groups)
+    """True when ``ode`` is linear, time-invariant (no prescribed motion, no source varying in
+    time) and has no internal element states."""
+    dae = ode.dae
+    return ode.linear and ode.nz == 0 and not dae.prescribed and all(
+        g.time_invariant for g in dae.groups
+    )
 
 
 def state_space(ode: ReducedODE) -> tuple[np.ndarray, np.ndarray]:

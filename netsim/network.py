@@ -49,7 +49,9 @@ class Node:
     ``mass`` [kg] (0: a zero-mass node); ``fixed``: held at ``x0`` for all time (pole, barrier,
     ground); ``x0`` [m] and ``v0`` [m/s] initial position and velocity, ``None`` meaning "not
     given" (0 for masses and fixed nodes; computed for zero-mass nodes from their force balance,
-    which is how netsim keeps their initial values consistent).
+    which is how netsim keeps their initial values consistent); ``prescribed``: a
+    :class:`~netsim.motion.PrescribedMotion` that drives the node (a sled, a vehicle's measured
+    motion), starting from ``x0`` and ``v0``.
     """
 
     name: str
@@ -57,6 +59,7 @@ class Node:
     fixed: bool = False
     x0: float | None = None
     v0: float | None = None
+    prescribed: Any = None
 
 
 @dataclass
@@ -98,11 +101,15 @@ class Network:
         fixed: bool = False,
         x0: Quantity | None = None,
         v0: Quantity | None = None,
+        prescribed: dict[str, Any] | None = None,
     ) -> Network:
         """Add a node; ``mass`` [kg] >= 0, ``x0`` [m], ``v0`` [m/s] (see :class:`Node`).
 
         Each value is a number in SI units or a quantity string such as ``"250 kg"`` or
         ``"35 km/h"`` (converted, with its dimension checked, as in model files).
+        ``prescribed``: ``{"acceleration": A}`` (or ``"velocity"``, ``"position"``), A a number
+        or a callable of t [s] in SI, or a :mod:`netsim.timefunc` function: the node is
+        driven, from ``x0`` and ``v0`` (see :mod:`netsim.motion`).
         """
         mass = _si(mass, "kg", name, "mass")
         x0 = None if x0 is None else _si(x0, "m", name, "x0")
@@ -118,7 +125,10 @@ class Network:
         for label, value in (("x0", x0), ("v0", v0)):
             if value is not None and not np.isfinite(value):
                 raise NetsimError(f"node '{name}': {label} must be finite, got {value}")
-        self.nodes[name] = Node(name, float(mass), fixed, x0, v0)
+        motion = None
+        if prescribed is not None:
+            motion = _motion(name, prescribed, fixed, x0, v0)
+        self.nodes[name] = Node(name, float(mass), fixed, x0, v0, motion)
         return self
 
     def mass(
@@ -198,6 +208,30 @@ class Network:
 
     def __repr__(self) -> str:
         return f"Network({self.name!r}, {len(self.nodes)} nodes, {len(self.elements)} elements)"
+
+
+def _motion(name: str, prescribed: Any, fixed: bool, x0, v0):
+    from netsim.motion import KINDS, PrescribedMotion, prescribed_motion
+
+    if fixed:
+        raise NetsimError(
+            f"node '{name}': a node cannot be both fixed and prescribed; drop one of them"
+        )
+    if isinstance(prescribed, PrescribedMotion):
+        return prescribed
+    if not (isinstance(prescribed, dict) and len(prescribed) == 1):
+        raise NetsimError(
+            f"node '{name}': prescribed must give exactly one of {', '.join(KINDS)}, "
+            f"e.g. {{'acceleration': -200.0}}, got {prescribed!r}"
+        )
+    ((kind, fn),) = prescribed.items()
+    if kind not in KINDS:
+        close = difflib.get_close_matches(str(kind), KINDS, n=1)
+        hint = f"did you mean '{close[0]}'? " if close else ""
+        raise NetsimError(
+            f"node '{name}': prescribed '{kind}' is not a motion ({hint}one of {', '.join(KINDS)})"
+        )
+    return prescribed_motion(kind, fn, x0 or 0.0, v0 or 0.0)
 
 
 def check_params(name: str, cls: type[Element], given: dict[str, Any]) -> dict[str, Any]:

@@ -120,7 +120,7 @@ class ReducedODE:
         return self.y0
 
     # -- building full node vectors from states (columns are instants) ----------------------
-    def _split(self, Y: np.ndarray):
+    def _split(self, Y: np.ndarray, t: np.ndarray):
         r, lay = self.roles, self.layout
         k = Y.shape[1]
         x = np.repeat(self.dae.x0[:, None], k, axis=1)
@@ -128,6 +128,8 @@ class ReducedODE:
         x[r.inertial] = Y[lay.x_I]
         v[r.inertial] = Y[lay.v_I]
         x[r.first_order] = Y[lay.x_Z1]
+        for i, motion in self.dae.prescribed.items():
+            x[i], v[i], _ = motion.at(t)
         return x, v, Y[lay.z]
 
     def _set_u(self, x, v, u):
@@ -256,7 +258,7 @@ class ReducedODE:
     def complete(self, t: np.ndarray, Y: np.ndarray):
         """Node positions, velocities (n_nodes, k), internal states and node forces at the k
         instants ``t`` (k,) with states ``Y`` (n_y, k)."""
-        x, v, z = self._split(Y)
+        x, v, z = self._split(Y, np.asarray(t, dtype=float))
         if self.n1 + self.n0:
             if self.linear:
                 # The balances are linear in u: one evaluation at u = 0, then correct F.
@@ -297,6 +299,11 @@ class ReducedODE:
 
     def _motion_rates(self, t, Y, x, v, z, F, diss, src) -> np.ndarray:
         r = self.roles
+        if self.dae.prescribed:
+            a = np.zeros_like(x)
+            for i, motion in self.dae.prescribed.items():
+                a[i] = motion.at(t)[2]
+            src = src + self.dae.driven_power(v, a, F)
         return np.vstack(
             [
                 v[r.inertial],
@@ -365,6 +372,8 @@ class ReducedODE:
         r = self.roles
         if len(r.inertial):
             a[r.inertial] = self.accelerations(F)
+        for i, motion in self.dae.prescribed.items():
+            a[i] = motion.at(t)[2]
         if self.n0 or self.n1:
             f = self.derivatives(t, Y)
             vp = self._velocity(t + h, Y + h * f, h)

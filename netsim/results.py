@@ -1,6 +1,7 @@
 """Results of a run: arrays by name, the energy account, events, CSV/JSON/pandas output.
 
-Names: ``t`` [s]; for every free node ``NODE.x`` [m], ``NODE.v`` [m/s], ``NODE.a`` [m/s^2]; for
+Names: ``t`` [s]; for every free or prescribed node ``NODE.x`` [m], ``NODE.v`` [m/s],
+``NODE.a`` [m/s^2], and for a prescribed node ``NODE.f`` [N], the force its driver applies; for
 every element ``ELEMENT.f`` [N] (compression positive) and, for two-node elements,
 ``ELEMENT.d`` [m] (``x_from - x_to``), then every other output its type declares
 (``declared_outputs``: ``ELEMENT.mode``, ``ELEMENT.permanent_set``, ...).  Energies in J.
@@ -121,11 +122,17 @@ def _evaluate(ode: ReducedODE, run: Any, free: np.ndarray):
         for g in dae.groups:
             for q, vals in _group_outputs(ode, g, x, v, a, z, t[sl]).items():
                 cols.setdefault(f"{id(g)}.{q}", []).append(vals)
+        if dae.prescribed:  # the driver's reaction force on each prescribed node
+            F = dae.forces(x, v, z, t[sl])
+            for i in dae.prescribed:
+                cols.setdefault(f"reaction.{i}", []).append(dae.mass[i] * a[i] - F[i])
     data: dict[str, np.ndarray] = {}
     for q in "xva":
         stack = np.hstack(cols[q])
         for row, i in enumerate(free):
             data[f"{dae.node_names[i]}.{q}"] = stack[row]
+    for i in dae.prescribed:
+        data[f"{dae.node_names[i]}.f"] = np.hstack(cols[f"reaction.{i}"])
     for g in dae.groups:
         for q in [o.name for o in g.declared_outputs]:
             if f"{id(g)}.{q}" in cols:
@@ -203,9 +210,7 @@ def _merge_rebounds(segments, data, t):
             i = ode.dae.node_names.index(node)
             t_s = run.stop[0]
             before = np.flatnonzero((t < t_s) & (np.abs(a) > floor)) if a is not None else []
-            decelerating = run.switch["a_before"][i] < -floor or (
-                len(before) and a[before[-1]] < 0
-            )
+            decelerating = run.switch["a_before"][i] < -floor or (len(before) and a[before[-1]] < 0)
             if decelerating and run.switch["a_after"][i] >= -floor:
                 times.append(np.array([t_s]))
                 values.append(np.array([run.switch["v"][i]]))
@@ -264,7 +269,9 @@ class Results:
         combination of element modes (``held``: the modal groups' discrete state during the
         segment, by group id), in time order, and the ``transitions`` between them."""
         dae = segments[0][0].dae
-        free = np.flatnonzero(~dae.fixed)
+        driven = np.zeros(dae.n_nodes, dtype=bool)
+        driven[list(dae.prescribed)] = True
+        free = np.flatnonzero(~dae.fixed | driven)
         parts = []
         for ode, run, held in segments:
             for g in ode.dae.modal_groups:
@@ -298,7 +305,15 @@ class Results:
                         val = arr[i] if len(te) else np.zeros(0)
                         mine[key] = np.concatenate([mine.get(key, np.zeros(0)), val])
         return cls(
-            t, data, energy, ev_t, ev_data, list(masses), dict(info), crush, rebounds,
+            t,
+            data,
+            energy,
+            ev_t,
+            ev_data,
+            list(masses),
+            dict(info),
+            crush,
+            rebounds,
             list(transitions),
         )
 

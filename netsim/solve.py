@@ -311,6 +311,7 @@ def _run_segments(ode, t_end, t_out, method, rtol, atol, builtin, events, progre
     transitions: list[Transition] = []
     used: list[str] = []
     t0, at_once = 0.0, 0
+    breaks = _breakpoints(dae, t_end)
     try:
         while True:
             at_zero = np.zeros(0)
@@ -333,8 +334,21 @@ def _run_segments(ode, t_end, t_out, method, rtol, atol, builtin, events, progre
             if m == "exact":
                 run = _run_exact(ode, t0, t_end, t_out, builtin, events)
             else:
+                later = breaks[breaks > t0 * (1 + 1e-15) + 1e-300]
+                t_stop = float(later[0]) if len(later) else t_end
                 run = _run_ivp(
-                    ode, t0, t_end, t_out, m, rtol, atol, builtin, events, progress, at_zero
+                    ode,
+                    t0,
+                    t_end,
+                    t_out,
+                    m,
+                    rtol,
+                    atol,
+                    builtin,
+                    events,
+                    progress,
+                    at_zero,
+                    t_stop,
                 )
             held = {id(g): {k: v.copy() for k, v in g.held.items()} for g in modal}
             segments.append((ode, run, held))
@@ -356,6 +370,19 @@ def _run_segments(ode, t_end, t_out, method, rtol, atol, builtin, events, progre
         for g in modal:  # leave the network as it was given
             g.held = {k: v.copy() for k, v in initial[id(g)].items()}
     return segments, transitions, used
+
+
+def _breakpoints(dae, t_end: float) -> np.ndarray:
+    """Instants in (0, t_end) where a prescribed motion or a source is not smooth: the
+    time-steppers stop there and restart, instead of stepping across a corner."""
+    parts = [np.asarray(m.breakpoints, dtype=float) for m in dae.prescribed.values()]
+    parts += [
+        np.asarray(g.breakpoints(), dtype=float) for g in dae.groups if hasattr(g, "breakpoints")
+    ]
+    if not parts:
+        return np.zeros(0)
+    b = np.unique(np.concatenate(parts))
+    return b[(b > 0) & (b < t_end * (1 - 1e-12))]
 
 
 def _switch(ode, cache, fired, t0, x, v, z, E, transitions) -> ReducedODE:
@@ -584,10 +611,11 @@ def _interp(F: np.ndarray, tau: np.ndarray) -> np.ndarray:
 
 # -- the time-stepping path -------------------------------------------------------------------
 def _run_ivp(
-    ode, t0, t_end, t_out, method, rtol, atol, builtin, events, progress, at_zero=()
+    ode, t0, t_end, t_out, method, rtol, atol, builtin, events, progress, at_zero=(), t_stop=None
 ) -> _Run:
-    """One segment from ``t0`` by ``solve_ivp``, to ``t_end`` or to the first guard crossing
-    (terminal events of solve_ivp)."""
+    """One segment from ``t0`` by ``solve_ivp``, to ``t_end``, to the first guard crossing
+    (terminal events of solve_ivp), or to the breakpoint ``t_stop`` of an input."""
+    t_stop = t_end if t_stop is None else t_stop
     from scipy.integrate import solve_ivp  # here: the exact path never pays for its import
 
     options: dict = {}
@@ -623,7 +651,7 @@ def _run_ivp(
     wrapped = [_wrap(ode, e) for e in events] + _guard_events(ode, guards, at_zero)
     sol = solve_ivp(
         fun,
-        (t0, t_end),
+        (t0, t_stop),
         ode.y0,
         method=method,
         rtol=rtol,
@@ -646,7 +674,7 @@ def _run_ivp(
     run_end = float(sol.t[-1])
     t_events = list(sol.t_events or [])
     fired = [gd for gd, te in zip(guards, t_events[len(events) :]) if len(te)]
-    stopped = bool(fired) and sol.status == 1
+    stopped = (bool(fired) and sol.status == 1) or (sol.status == 0 and t_stop < t_end)
     dense = sol.sol
     if t_out is None:
         t, Y = sol.t, sol.y
