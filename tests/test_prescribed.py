@@ -1,0 +1,84 @@
+"""Prescribed motion of a node (issue 10): the driven node's motion is exact, the network it
+drives matches closed forms, and the energy balance closes with the driver's power."""
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+import netsim
+
+V0, A = 15.0, 200.0
+
+
+def sled(method="auto"):
+    net = (
+        netsim.Network("sled")
+        .node("sled", x0=0.0, v0=V0, prescribed={"acceleration": -A})
+        .mass("dummy", 75.0, v0=V0)
+        .add("belt", "contact", "dummy", "sled", k=1e5, c=2e3, gap=0.05)
+    )
+    return netsim.simulate(net, 0.1, dt=1e-3, method=method)
+
+
+@pytest.mark.parametrize("method", ["auto", "Radau", "RK45"])
+def test_a_sled_decelerates_exactly_and_its_dummy_closes_the_belt_gap(method):
+    res = sled(method)
+    t = res.t
+    # x(t) = V0 t - A t^2 / 2 exactly: the motion is integrated as given, not stepped
+    assert np.max(np.abs(res["sled.x"] - (V0 * t - A * t * t / 2))) < 1e-12
+    assert np.max(np.abs(res["sled.v"] - (V0 - A * t))) < 1e-12
+    assert np.all(res["sled.a"] == -A)
+    # the dummy flies freely until the sled has slowed by the gap: A t^2 / 2 = 0.05 m
+    tr = res.transitions
+    assert tr[0].new == "closed"
+    assert tr[0].time == pytest.approx(np.sqrt(2 * 0.05 / A), rel=1e-7)
+    # the reaction is what holds the belt: equal and opposite to the belt's force on the sled
+    assert np.max(np.abs(res["sled.f"] + res["belt.f"])) < 1e-9 * np.max(np.abs(res["belt.f"]))
+    assert res.energy_balance_error < 1e-7
+
+
+def half_sine(t, amp=-100.0, dur=0.05):
+    t = np.asarray(t, dtype=float)
+    return np.where((t >= 0) & (t < dur), amp * np.sin(np.pi * t / dur), 0.0)
+
+
+def test_a_kelvin_mass_on_a_half_sine_base_matches_duhamel():
+    """Base excitation: with u = x_m - x_b, u'' + 2 zeta w u' + w^2 u = -a_b(t), so (Duhamel's
+    integral; e.g. Rao, Mechanical Vibrations, sec. 4.5) u(t) = -int_0^t g(t - s) a_b(s) ds
+    with the impulse response g(t) = exp(-zeta w t) sin(w_d t) / w_d."""
+    m, k, c = 10.0, 1e4, 50.0
+    net = (
+        netsim.Network("base")
+        .node("base", prescribed={"acceleration": half_sine})
+        .mass("m", m)
+        .spring("k", "m", "base", k=k)
+        .damper("c", "m", "base", c=c)
+    )
+    res = netsim.simulate(net, 0.2, t_eval=np.linspace(0, 0.2, 41))
+    w = np.sqrt(k / m)
+    z = c / (2 * np.sqrt(k * m))
+    wd = w * np.sqrt(1 - z * z)
+
+    def u(t):
+        def g(s):
+            return np.exp(-z * w * (t - s)) * np.sin(wd * (t - s)) / wd * half_sine(s)
+
+        return -sum(
+            quad(g, a, b, epsabs=1e-14, limit=200)[0]
+            for a, b in ((0, min(t, 0.05)), (min(t, 0.05), t))
+        )
+
+    ref = np.array([u(t) for t in res.t])
+    sim = res["m.x"] - res["base.x"]
+    assert np.max(np.abs(sim - ref)) < 1e-8 * np.max(np.abs(ref))
+    # the base's own motion: v = int a, exact
+    v_end = 2 * 0.05 * -100.0 / np.pi
+    assert res["base.v"][-1] == pytest.approx(v_end, rel=1e-12)
+    assert res.energy_balance_error < 1e-7
+
+
+def test_prescribed_and_fixed_is_refused():
+    with pytest.raises(netsim.NetsimError, match="both fixed and prescribed"):
+        netsim.Network().node("n", fixed=True, prescribed={"velocity": 1.0})
+    with pytest.raises(netsim.NetsimError, match="did you mean 'acceleration'"):
+        netsim.Network().node("n", prescribed={"acceleraton": 1.0})
