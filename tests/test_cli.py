@@ -30,8 +30,10 @@ def paper_closed_form(name, t, model):
     net = model.network()
     m = net.nodes["car"].mass
     v = net.nodes["car"].v0
-    k = net.elements["spring"].params["k"]
-    c = net.elements["damper"].params["c"] if "damper" in net.elements else None
+    els = net.elements
+    spring = els["spring"] if "spring" in els else els["contact"]  # kelvin-contact: one element
+    k = spring.params["k"]
+    c = els["damper"].params["c"] if "damper" in els else spring.params.get("c")
     if name.startswith("spring-mass"):
         return cf.spring_mass_response(t, k, m, v).x
     if "kelvin" in name:
@@ -51,7 +53,11 @@ def test_every_model_file_simulates(path, tmp_path, capsys):
     exact = paper_closed_form(path.stem, data["t"], model)
     if exact is not None:
         crush = np.max(exact)
-        assert np.max(np.abs(data["car.x"] - exact)) < 1e-6 * crush
+        # a contact model is the paper's model while its contact is closed (after it opens the
+        # car coasts: tests/test_contact.py checks that against its own piecewise solution)
+        modes = [data[n] for n in data if n.endswith(".mode")]
+        closed = np.all(modes, axis=0) if modes else np.ones(len(exact), dtype=bool)
+        assert np.max(np.abs(data["car.x"] - exact)[closed]) < 1e-6 * crush
     for name in model.spec.nodes:
         if not model.spec.nodes[name].fixed:
             assert {f"{name}.x", f"{name}.v", f"{name}.a"} <= set(data)
