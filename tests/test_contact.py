@@ -460,14 +460,15 @@ def test_bouncing_masses_transitions_match_the_piecewise_exact_solution(bouncing
 
 
 def test_bouncing_masses_on_a_time_stepper(bouncing):
-    """The same transitions on LSODA at rtol 1e-10, atol 1e-12: times to 1e-7 of t_end (its
-    error accumulates over six impacts), the balance to 100 rtol."""
+    """The same transitions on LSODA at rtol 1e-10, atol 1e-12: times to 1e-9 of t_end (its
+    error accumulates over six impacts; measured 1.6e-10 s), the balance to 100 rtol
+    (measured 2.1e-9)."""
     model, (ref, _, _) = bouncing
     settings = {**model.run_settings(), "method": "LSODA", "rtol": 1e-10, "atol": 1e-12}
     res = netsim.simulate(model.network(), **settings)
     got = [(tr.time, tr.old, tr.new) for tr in res.transitions]
     assert [(o, n) for _, o, n in got] == [(o, n) for _, o, n in ref]
-    assert max(abs(a[0] - b[0]) for a, b in zip(got, ref)) <= 1e-7 * settings["t_end"]
+    assert max(abs(a[0] - b[0]) for a, b in zip(got, ref)) <= 1e-9 * settings["t_end"]
     assert res.energy_balance_error <= 100 * settings["rtol"]
 
 
@@ -501,3 +502,61 @@ def test_bouncing_masses_transitions_in_json_and_printed_summary(bouncing, tmp_p
 def test_contact_models_validate(name, roles, capsys):
     assert main(["validate", str(MODELS / f"{name}.yaml")]) == 0
     assert roles in capsys.readouterr().out
+
+
+# -- a grazing contact: the exact path does not miss a short closing ------------------------------
+def grazing(eps):
+    """Mass m = 1 kg on a spring k = 100 N/m to a wall, from rest position at V = 1 m/s, so
+    its amplitude is A = V / w; a contact k_c = 1000 N/m to a stop at the clearance
+    g = A / (1 + eps): the contact closes for a short while near each peak.  Closed form: it
+    closes at t_c = arcsin(g / A) / w with v_c = V cos(w t_c); in contact the mass oscillates
+    at W = sqrt((k + k_c) / m) about x_e = k_c g / (k + k_c), so u = x - x_e starts at
+    u0 = g - x_e with rate v_c and returns to u0 (the contact force k_c (x - g) back to zero)
+    after tau = 2 atan2(v_c / W, u0) / W, leaving at -v_c; the free arc above g it cut out
+    lasts delta = (pi - 2 arcsin(g / A)) / w, so the motion repeats with the period
+    P = 2 pi / w - delta + tau.  Returns (network, transition times within 2 s)."""
+    m, k, v0, kc = 1.0, 100.0, 1.0, 1e3
+    w, W = np.sqrt(k / m), np.sqrt((k + kc) / m)
+    A = v0 / w
+    g = A / (1 + eps)
+    t_c = np.arcsin(g / A) / w
+    v_c = v0 * np.cos(w * t_c)
+    tau = 2 * np.arctan2(v_c / W, g * k / (k + kc)) / W
+    P = 2 * np.pi / w - (np.pi - 2 * np.arcsin(g / A)) / w + tau
+    times = sorted(t for n in range(4) for t in (t_c + n * P, t_c + tau + n * P) if t < 2.0)
+    net = (
+        netsim.Network("graze")
+        .mass("a", m, v0=v0)
+        .fixed("wall")
+        .fixed("stop")
+        .spring("s", "a", "wall", k=k)
+        .add("c", "contact", "a", "stop", k=kc, gap=g)
+    )
+    return net, times
+
+
+@pytest.mark.parametrize("eps", [1e-3, 1e-6, 1e-8])
+def test_exact_path_finds_every_grazing_closing(eps):
+    """Penetrations of 1e-3, 1e-6 and 1e-8 of the amplitude (contacts of 8.9 ms, 0.28 ms and
+    28 us in a 0.63 s period, output steps of 10 ms): all 3 closings and 3 openings.  The
+    time of a shallow crossing is ill-conditioned (the guard's slope there is sqrt(2 eps) of
+    its scale): to 2e-14 / sqrt(eps) s (measured: 1.5e-13, 4.9e-12, 4.9e-11 s)."""
+    net, ref = grazing(eps)
+    res = netsim.simulate(net, 2.0, dt=1e-2)
+    assert res.info["method"] == "exact"
+    assert [tr.new for tr in res.transitions] == ["closed", "open"] * 3
+    err = np.max(np.abs(np.array([tr.time for tr in res.transitions]) - ref))
+    assert err <= 2e-14 / np.sqrt(eps)
+    assert res.energy_balance_error <= 1e-9
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="solve_ivp's events look for a sign change between the stepper's own steps only: "
+    "LSODA (steps of about 6 ms) steps over a contact that closes for 28 us (penetration "
+    "1e-8 of the amplitude) and reports no transition at all (0.28 ms at 1e-6: missed too)",
+)
+def test_time_stepper_finds_a_grazing_closing():
+    net, ref = grazing(1e-8)
+    res = netsim.simulate(net, 2.0, dt=1e-2, method="LSODA")
+    assert len(res.transitions) == len(ref)
