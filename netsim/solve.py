@@ -320,7 +320,10 @@ def _run_segments(ode, t_end, t_out, method, rtol, atol, builtin, events, progre
                 if fired:
                     at_once += 1
                     x, v, z, E = _state_at(ode, t0, ode.y0)
-                    ode = _switch(ode, cache, fired, t0, x, v, z, E, transitions)
+                    # before the first segment, the switches only settle the initial modes,
+                    # which were guessed from given values (a zero-mass node has none)
+                    record = transitions if segments else []
+                    ode = _switch(ode, cache, fired, t0, x, v, z, E, record)
                     continue
             m = _auto_method(ode) if method == "auto" else method
             if m == "exact" and not is_lti(ode):
@@ -689,10 +692,23 @@ def _run_ivp(
     user = {e.name: (te, ye) for e, te, ye in zip(events, t_events, sol.y_events or [])}
     run = _Run(t, Y, None, user=user, start=t0)
     if stopped:
+        fired += _together(ode, guards, fired, sol)
         run.stop = (run_end, sol.y[:, -1], fired)
     if builtin and len(sol.t) > 1:
         _locate_builtin_ivp(ode, run, builtin, sol, dense, run_end)
     return run
+
+
+def _together(ode: ReducedODE, guards: list[_Guard], fired: list[_Guard], sol) -> list[_Guard]:
+    """Guards that reach zero at the same instant as the one that stopped the run (two
+    contacts in series let go together): solve_ivp reports only the first terminal event."""
+    if not fired or len(sol.t) < 2:
+        return []
+    ts = sol.t[-2:]
+    x, v, _, _ = ode.motion(ts, sol.y[:, -2:])
+    g = _guard_values(ode, x, v, ts)
+    near = (g[:, 0] > 0) & (np.abs(g[:, 1]) <= 1e-9 * g[:, 0])
+    return [gd for gd, k in zip(guards, near) if k and gd not in fired]
 
 
 def _guard_events(ode: ReducedODE, guards: list[_Guard], arm_at) -> list:

@@ -252,12 +252,6 @@ def test_massless_plate_between_two_contacts_is_left_behind(method):
     assert np.max(np.abs(res["c2.f"][after])) <= tol * K2 * C
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="time-steppers fire only the first of two guards that cross at the same instant: "
-    "c2's force falls to zero with c1's, but c2 stays 'closed' (at zero force) after c1 "
-    "opens, while the exact path opens both (see the report of the models branch)",
-)
 @pytest.mark.parametrize("method", ["LSODA", "Radau"])
 def test_two_contacts_that_let_go_together_both_open_on_the_time_steppers(method):
     net = (
@@ -275,12 +269,6 @@ def test_two_contacts_that_let_go_together_both_open_on_the_time_steppers(method
     assert np.all(res["c2.mode"][res.t > T] == 0)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="a contact closed by the initial motion through a zero-mass node starts 'open' "
-    "(start_modes sees the zero-mass node's guessed v0 = 0) and is recorded as a transition "
-    "open -> closed at t = 0, unlike the same contact on a mass (no transition)",
-)
 def test_contact_pressed_from_the_start_through_a_massless_plate_records_no_transition():
     net = (
         netsim.Network("plate")
