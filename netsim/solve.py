@@ -26,6 +26,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -35,6 +36,7 @@ from netsim.assemble import assemble
 from netsim.blas import one_blas_thread
 from netsim.errors import AccuracyError, NetsimError, SolverError
 from netsim.events import (
+    NOISE,
     CrushHistory,
     CrushPeak,
     Rebound,
@@ -274,6 +276,8 @@ MAX_AT_ONCE = 8  # transitions of one element at one instant before it counts as
 # it rises above this fraction of its scale: a time-stepper's own error (rtol of the motion)
 # must not make a crush that just stopped at its largest value reload at once, and chatter.
 ARM = 1e-7
+ARM_WINDOW = 1e-6  # ... or once this fraction of the segment has passed, whatever its level
+GRAZE = 10.0  # a guard scanned on a time-stepper's dense output falls below GRAZE rtol
 
 
 @dataclass(frozen=True)
@@ -651,7 +655,9 @@ def _run_ivp(
         return dy
 
     guards = _guards(ode)
-    wrapped = [_wrap(ode, e) for e in events] + _guard_events(ode, guards, at_zero)
+    wrapped = [_wrap(ode, e) for e in events] + _guard_events(
+        ode, guards, at_zero, t0 + ARM_WINDOW * (t_stop - t0)
+    )
     sol = solve_ivp(
         fun,
         (t0, t_stop),
@@ -679,6 +685,19 @@ def _run_ivp(
     fired = [gd for gd, te in zip(guards, t_events[len(events) :]) if len(te)]
     stopped = (bool(fired) and sol.status == 1) or (sol.status == 0 and t_stop < t_end)
     dense = sol.sol
+    y_events = sol.y_events or []
+    missed = None
+    if guards and len(sol.t) > 1:
+        missed = _missed_guard(ode, guards, sol, at_zero, rtol)
+    if missed is not None and missed[0] < run_end:
+        # a guard dipped below zero within a step (a grazing contact): the run ends there
+        run_end, fired, stopped = missed[0], missed[1], True
+        keep = sol.t < run_end
+        y_end = dense(np.array([run_end]))
+        sol = SimpleNamespace(
+            t=np.append(sol.t[keep], run_end), y=np.hstack([sol.y[:, keep], y_end])
+        )
+        t_events = [te[te <= run_end] for te in t_events]
     if t_out is None:
         t, Y = sol.t, sol.y
         if stopped:
@@ -689,7 +708,7 @@ def _run_ivp(
         if not stopped and run_end < t_out[-1] and (len(t) == 0 or t[-1] < run_end):
             t = np.append(t, run_end)
         Y = dense(t) if len(t) else ode.layout.empty(0)
-    user = {e.name: (te, ye) for e, te, ye in zip(events, t_events, sol.y_events or [])}
+    user = {e.name: (te, ye[: len(te)]) for e, te, ye in zip(events, t_events, y_events)}
     run = _Run(t, Y, None, user=user, start=t0)
     if stopped:
         fired += _together(ode, guards, fired, sol)
@@ -697,6 +716,66 @@ def _run_ivp(
     if builtin and len(sol.t) > 1:
         _locate_builtin_ivp(ode, run, builtin, sol, dense, run_end)
     return run
+
+
+def _missed_guard(ode: ReducedODE, guards: list[_Guard], sol, arm_at, rtol: float):
+    """The first fall through zero of a guard that solve_ivp's events, which compare signs at
+    its own steps only, stepped over (a contact that closes for a fraction of a step).
+
+    The guards and their rates (exact for affine guards) are sampled ``SUBSAMPLES`` times a
+    step on the dense output, with their minima located where the rate rises through zero; a
+    guard counts as fallen once it is below ``GRAZE`` rtol of its range (shallower dips are
+    within the stepper's own error, and a touch such as an elastic rebound to exactly the
+    yield force is no crossing).  Returns (time, guards) or None."""
+    t0 = float(sol.t[0])
+    frac = np.arange(SUBSAMPLES) / SUBSAMPLES
+    ts = np.append((sol.t[:-1, None] + frac[None, :] * np.diff(sol.t)[:, None]).ravel(), sol.t[-1])
+    span = max(float(sol.t[-1] - t0), 1e-300)
+    e = 1e-6 * span
+
+    def values(tt: np.ndarray):
+        x, v, a, _ = ode.motion(tt, sol.sol(tt))
+        g = _guard_values(ode, x, v, tt)
+        up = _guard_values(ode, x + e * v, v + e * a, tt)
+        down = _guard_values(ode, x - e * v, v - e * a, tt)
+        return g, (up - down) / (2 * e)
+
+    G, R = values(ts)
+    arm = np.zeros(len(guards)) if len(arm_at) == 0 else np.asarray(arm_at, dtype=float)
+    best: tuple[float, list[_Guard]] | None = None
+    for k in range(len(guards)):
+        i, j = brackets(R[k], 1.0)  # minima of the guard
+        tm = np.zeros(0)
+        if len(i):
+            tm = illinois(lambda tt, k=k: values(tt)[1][k], ts[i], ts[j], R[k, i], R[k, j])
+        order = np.argsort(np.concatenate([ts, tm]), kind="stable")
+        t_s = np.concatenate([ts, tm])[order]
+        g_s = np.concatenate([G[k], values(tm)[0][k] if len(tm) else np.zeros(0)])[order]
+        floor = max(NOISE, GRAZE * rtol) * float(np.max(np.abs(g_s)))
+        armed = (g_s > arm[k]) | (t_s > t0 + ARM_WINDOW * span)
+        start = np.flatnonzero(armed)
+        if len(start) == 0:
+            continue
+        below = np.flatnonzero((g_s < -floor) & (np.arange(len(g_s)) >= start[0]))
+        above = np.flatnonzero((g_s > 0) & (np.arange(len(g_s)) >= start[0]))
+        if len(below) == 0 or len(above) == 0 or above[0] > below[0]:
+            continue
+        hi = below[0]
+        lo = above[above < hi][-1]
+        root = float(
+            illinois(
+                lambda tt, k=k: values(tt)[0][k],
+                t_s[lo : lo + 1],
+                t_s[hi : hi + 1],
+                g_s[lo : lo + 1],
+                g_s[hi : hi + 1],
+            )[0]
+        )
+        if best is None or root < best[0] - 1e-12 * abs(root):
+            best = (root, [guards[k]])
+        elif abs(root - best[0]) <= 1e-12 * abs(root):
+            best[1].append(guards[k])
+    return best
 
 
 def _together(ode: ReducedODE, guards: list[_Guard], fired: list[_Guard], sol) -> list[_Guard]:
@@ -711,11 +790,12 @@ def _together(ode: ReducedODE, guards: list[_Guard], fired: list[_Guard], sol) -
     return [gd for gd, k in zip(guards, near) if k and gd not in fired]
 
 
-def _guard_events(ode: ReducedODE, guards: list[_Guard], arm_at) -> list:
+def _guard_events(ode: ReducedODE, guards: list[_Guard], arm_at, window: float) -> list:
     """One terminal solve_ivp event per guard (falling through zero); the guards of one
     instant are computed once for all of them.  A guard at zero at the start that did not
     fire there counts as below zero until it has risen above its level ``arm_at`` (see
-    _fire_at_start): its round-off, and the solver's error, around zero is no crossing."""
+    _fire_at_start) or the time passes ``window``: its round-off, and the solver's error,
+    around zero right after a switch is no crossing."""
     last: dict = {}
     arm_at = np.zeros(len(guards)) if len(arm_at) == 0 else np.asarray(arm_at, dtype=float)
     armed = arm_at <= 0
@@ -733,7 +813,7 @@ def _guard_events(ode: ReducedODE, guards: list[_Guard], arm_at) -> list:
         def f(t, y, k=k):
             g = values(t, y)[k]
             if not armed[k]:
-                if g <= arm_at[k]:
+                if g <= arm_at[k] and t <= window:
                     return -1e-300
                 armed[k] = True
             return g

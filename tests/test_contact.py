@@ -538,13 +538,15 @@ def test_exact_path_finds_every_grazing_closing(eps):
     assert res.energy_balance_error <= 1e-9
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="solve_ivp's events look for a sign change between the stepper's own steps only: "
-    "LSODA (steps of about 6 ms) steps over a contact that closes for 28 us (penetration "
-    "1e-8 of the amplitude) and reports no transition at all (0.28 ms at 1e-6: missed too)",
-)
-def test_time_stepper_finds_a_grazing_closing():
-    net, ref = grazing(1e-8)
-    res = netsim.simulate(net, 2.0, dt=1e-2, method="LSODA")
-    assert len(res.transitions) == len(ref)
+@pytest.mark.parametrize("method", ["LSODA", "RK45", "Radau"])
+def test_time_stepper_finds_a_grazing_closing(method):
+    """solve_ivp's events compare signs at the stepper's own steps only (LSODA steps about
+    6 ms here): a contact that closes for 0.28 ms (penetration 1e-6 of the amplitude) is
+    found on the dense output, with its opening.  Dips below 10 rtol of the guard's range are
+    within the stepper's own error and are not resolved (the exact path resolves 1e-8)."""
+    net, ref = grazing(1e-6)
+    res = netsim.simulate(net, 2.0, dt=1e-2, method=method)
+    assert [tr.new for tr in res.transitions] == ["closed", "open"] * (len(ref) // 2)
+    got = np.array([tr.time for tr in res.transitions])
+    assert np.max(np.abs(got - np.array(ref))) < 2e-6  # s, of closings 2.8e-4 s long
+    assert res.energy_balance_error < 1e-6
