@@ -229,14 +229,20 @@ def test_a_large_valid_model_file_is_read_in_one_fast_pass(tmp_path):
     ]
     lines += ["simulate: {t_end: 10 ms, dt: 1 ms}"]
     path = tmp_path / "chain.yaml"
-    path.write_text("\n".join(lines) + "\n")
+    text = "\n".join(lines) + "\n"
+    path.write_text(text)
+    # against a baseline measured in the same run (a loaded machine slows both alike): PyYAML's
+    # own safe loader on the same text, which builds the values and nothing else
+    start = time.perf_counter()
+    yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+    baseline = time.perf_counter() - start
     start = time.perf_counter()
     model = spec.load(path)
     net = model.network()
     elapsed = time.perf_counter() - start
     assert len(net.nodes) == n + 1 and net.elements[f"k{n - 1}"].params["k"] == 1e5
     assert model.where("elements", f"k{n - 1}", "k") == f"{path}:{2 * n + 4} elements.k{n - 1}.k"
-    assert elapsed < 3.0, elapsed
+    assert elapsed < 4.0 * baseline, (elapsed, baseline)
 
 
 @pytest.mark.parametrize(
