@@ -32,12 +32,13 @@ import difflib
 import functools
 import os
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from netsim.errors import NetsimError
+from netsim.errors import KeyPathError, NetsimError
 from netsim.textio import read_text
 from netsim.units import shorten, to_si, unit_factor
 
@@ -120,12 +121,8 @@ JSON_SCHEMA: dict[str, Any] = {
 Convert = Callable[[Any, str], float]  # (value, SI unit) -> float, raising NetsimError
 
 
-class CurveError(NetsimError):
+class CurveError(KeyPathError):
     """A curve that cannot be used; ``path`` is where in the curve (``("force", 2)``)."""
-
-    def __init__(self, message: str, path: tuple = ()) -> None:
-        self.path = tuple(path)
-        super().__init__(message)
 
 
 def key_path(path: Sequence[Any]) -> str:
@@ -321,16 +318,6 @@ def _from_file(
     force_unit: str,
     given_keys: set,
 ) -> np.ndarray:
-    if not isinstance(file, str) or not file.strip():
-        raise CurveError(f"file must be the path of a CSV file, got {shorten(file)}", ("file",))
-    path = resolve(file.strip(), folder)
-    try:
-        st = os.stat(path)
-    except FileNotFoundError:
-        hint = "" if Path(file).is_absolute() else " (a relative path starts at the model's folder)"
-        raise CurveError(f"no such file '{path}'{hint}", ("file",)) from None
-    except OSError as exc:
-        raise CurveError(f"cannot read '{path}': {exc.strerror}", ("file",)) from None
     factors = {}
     for key, unit, target in (
         ("deflection_unit", deflection_unit, "m"),
@@ -340,32 +327,103 @@ def _from_file(
             factors[target] = unit_factor(unit, target)
         except NetsimError as exc:
             raise CurveError(exc.message, (key,)) from None
-    cols = (deflection_col, force_col)
-    rows, lines = _read_columns(os.path.abspath(path), st.st_mtime_ns, st.st_size, cols, given_keys)
-    src = str(path)
+    table = read_columns(
+        file,
+        folder,
+        {"deflection_col": deflection_col, "force_col": force_col},
+        given_keys,
+        what="curve CSV",
+        example="crush,force,branch",
+        branch=True,
+    )
+    return _checked(
+        table.rows[0] * factors["m"], table.rows[1] * factors["N"], lambda key, i: table.locate(i)
+    )
 
-    def locate(key: str, i: int) -> tuple[tuple, str]:
-        return ("file",), (f"{src}:{lines[min(i, len(lines) - 1)]}: " if lines else f"{src}: ")
 
-    return _checked(rows[0] * factors["m"], rows[1] * factors["N"], locate)
+@dataclass(frozen=True)
+class Columns:
+    """Two columns read from a CSV file: ``rows`` (2, n) as written (no unit applied),
+    ``lines`` the file's line of every row, ``src`` the path as the messages name it."""
+
+    rows: np.ndarray
+    lines: tuple[int, ...]
+    src: str
+
+    def locate(self, i: int) -> tuple[tuple, str]:
+        """(key path, message prefix ``src:line: ``) of row ``i``, for :func:`_checked`-style
+        callbacks: the key is ``file``, the place the CSV's own line."""
+        if not self.lines:
+            return ("file",), f"{self.src}: "
+        return ("file",), f"{self.src}:{self.lines[min(i, len(self.lines) - 1)]}: "
+
+
+def read_columns(
+    file: Any,
+    folder: str | Path | None,
+    cols: dict[str, str],
+    given_keys: set,
+    *,
+    what: str,
+    example: str,
+    branch: bool = False,
+    error: type[KeyPathError] = CurveError,
+) -> Columns:
+    """Two numeric columns of the CSV ``file`` (relative to ``folder``), read once per version
+    of the file (cached on its modification time and size) and at most ``MAX_CSV_BYTES``.
+
+    ``cols``: the key that names each column -> its name (``{"t": "time_ms", ...}``): a missing
+    column is blamed on its key when the user gave it (``given_keys``), else on ``file``.
+    ``what`` names the file in messages, ``example`` is a header it could have.  ``branch``:
+    keep only the rows whose ``branch`` column is ``loading``, where that column exists (a
+    curve CSV of ``netsim crush-curve``).  Raises ``error`` with the key path inside the value.
+    """
+    if not isinstance(file, str) or not file.strip():
+        raise error(f"file must be the path of a CSV file, got {shorten(file)}", ("file",))
+    path = resolve(file.strip(), folder)
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        hint = "" if Path(file).is_absolute() else " (a relative path starts at the model's folder)"
+        raise error(f"no such file '{path}'{hint}", ("file",)) from None
+    except OSError as exc:
+        raise error(f"cannot read '{path}': {exc.strerror}", ("file",)) from None
+    keys, names = tuple(cols), tuple(cols.values())
+    try:
+        data, lines = _read_columns_cached(
+            os.path.abspath(path), st.st_mtime_ns, st.st_size, names, keys, what, example, branch
+        )
+    except _MissingColumn as exc:
+        raise error(exc.message, (exc.key,) if exc.key in given_keys else ("file",)) from None
+    except KeyPathError as exc:
+        raise error(exc.message, exc.path) from None
+    except NetsimError as exc:  # read_text: a folder, a device, binary data, too large
+        raise error(str(exc), ("file",)) from None
+    return Columns(data.copy(), lines, str(path))
 
 
 @functools.lru_cache(maxsize=32)
 def _read_columns_cached(
-    src: str, mtime_ns: int, size: int, cols: tuple[str, str]
+    src: str,
+    mtime_ns: int,
+    size: int,
+    cols: tuple[str, str],
+    keys: tuple[str, str],
+    what: str,
+    example: str,
+    branch: bool,
 ) -> tuple[np.ndarray, tuple[int, ...]]:
     # keyed on the file's modification time and size: a fit reads the network thousands of
     # times, the file once; a file changed in between is read again
-    text = read_text(src, "curve CSV", MAX_CSV_BYTES)
+    text = read_text(src, what, MAX_CSV_BYTES)
     body = [
         (n + 1, ln)
         for n, ln in enumerate(text.splitlines())
         if ln.strip() and not ln.lstrip().startswith("#")
     ]
     if not body:
-        raise CurveError(
-            f"{src}: no header row and no data (a curve CSV has a header row such as "
-            "crush,force,branch)",
+        raise KeyPathError(
+            f"{src}: no header row and no data (a {what} has a header row such as {example})",
             ("file",),
         )
     header = body[0][1]
@@ -373,10 +431,10 @@ def _read_columns_cached(
     try:
         table = list(csv.reader((ln for _, ln in body), delimiter=delim))
     except csv.Error as exc:
-        raise CurveError(f"{src}: not readable as CSV: {exc}", ("file",)) from None
+        raise KeyPathError(f"{src}: not readable as CSV: {exc}", ("file",)) from None
     head = [h.strip() for h in table[0]]
     index = []
-    for key, name in zip(("deflection_col", "force_col"), cols):
+    for key, name in zip(keys, cols):
         if name not in head:
             close = difflib.get_close_matches(name, head, n=1)
             hint = f"did you mean '{close[0]}'? " if close else ""
@@ -386,13 +444,13 @@ def _read_columns_cached(
                 key,
             )
         index.append(head.index(name))
-    branch = head.index(BRANCH_COL) if BRANCH_COL in head else None
+    col = head.index(BRANCH_COL) if branch and BRANCH_COL in head else None
     values: list[tuple[float, float]] = []
     line_numbers: list[int] = []
     branches = []
     for (line, _), row in zip(body[1:], table[1:]):
-        if branch is not None:
-            tag = row[branch].strip() if branch < len(row) else ""
+        if col is not None:
+            tag = row[col].strip() if col < len(row) else ""
             branches.append(tag)
             if tag.lower() != LOADING:
                 continue
@@ -402,13 +460,15 @@ def _read_columns_cached(
             try:
                 pair.append(float(cell))
             except ValueError:
-                what = f"'{shorten(cell)[1:-1]}' is not a number" if cell else "no value"
-                raise CurveError(f"{src}:{line}: {what} in column '{head[c]}'", ("file",)) from None
+                shown = f"'{shorten(cell)[1:-1]}' is not a number" if cell else "no value"
+                raise KeyPathError(
+                    f"{src}:{line}: {shown} in column '{head[c]}'", ("file",)
+                ) from None
         values.append((pair[0], pair[1]))
         line_numbers.append(line)
-    if branch is not None and not values:
+    if col is not None and not values:
         seen = ", ".join(sorted(set(branches))) or "none"
-        raise CurveError(
+        raise KeyPathError(
             f"{src}: no rows with {BRANCH_COL} '{LOADING}' (branches there: {seen})", ("file",)
         )
     data = np.array(values, dtype=float).reshape(-1, 2).T
@@ -416,27 +476,12 @@ def _read_columns_cached(
     return data, tuple(line_numbers)
 
 
-class _MissingColumn(CurveError):
+class _MissingColumn(KeyPathError):
     """A column that is not in the file: blamed on the key that names it, when given."""
 
     def __init__(self, message: str, key: str) -> None:
         super().__init__(message, ("file",))
         self.key = key
-
-
-def _read_columns(
-    src: str, mtime_ns: int, size: int, cols: tuple[str, str], given_keys: set
-) -> tuple[np.ndarray, tuple[int, ...]]:
-    try:
-        data, lines = _read_columns_cached(src, mtime_ns, size, cols)
-    except _MissingColumn as exc:
-        path = (exc.key,) if exc.key in given_keys else ("file",)
-        raise CurveError(exc.message, path) from None
-    except CurveError:
-        raise
-    except NetsimError as exc:  # read_text: a folder, a device, binary data, too large
-        raise CurveError(str(exc), ("file",)) from None
-    return data.copy(), lines
 
 
 def to_mapping(curve: np.ndarray) -> dict[str, list[float]]:

@@ -27,6 +27,16 @@ class NetsimError(Exception):
         return new
 
 
+class KeyPathError(NetsimError):
+    """An error inside a value a user gave as a mapping or list (a curve, a time function):
+    ``path`` is the key path inside that value (``("table", "t", 2)``), which the front end
+    prefixes with where the value sits (``file:line elements.push.F.table.t[2]``)."""
+
+    def __init__(self, message: str, path: tuple = ()) -> None:
+        self.path = tuple(path)
+        super().__init__(message)
+
+
 class ReductionError(NetsimError):
     """The network's equations cannot be reduced to an ODE; ``nodes`` are the culprits."""
 

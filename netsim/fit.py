@@ -172,6 +172,11 @@ def current_value(model: Model, name: str) -> float:
     if len(parts) == 3 and parts[0] == "elements" and parts[1] in net.elements:
         params = net.elements[parts[1]].params
         if parts[2] in params:
+            if callable(params[parts[2]]):
+                raise NetsimError(
+                    f"cannot fit '{name}': it is a function of time, not a number (fit a "
+                    "parameter that it names, e.g. amplitude: F_peak under parameters)"
+                )
             if np.ndim(params[parts[2]]):
                 raise NetsimError(
                     f"cannot fit '{name}': it is a curve, not a number (fit a number that "

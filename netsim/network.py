@@ -15,7 +15,8 @@ import numpy as np
 from netsim.curves import CurveError, key_path, read_curve
 from netsim.elements import element_type
 from netsim.elements.base import Element
-from netsim.errors import NetsimError
+from netsim.errors import KeyPathError, NetsimError
+from netsim.timefunc import read_function
 from netsim.units import to_si
 
 if TYPE_CHECKING:
@@ -178,7 +179,9 @@ class Network:
         return self.add(name, "inerter", a, b, b=inertance)
 
     def force(self, name: str, node: str, F: Any) -> Network:
-        """External force on ``node``: ``F`` [N] along +x, a constant or a callable of t [s]."""
+        """External force on ``node``: ``F`` [N] along +x, a constant, a time function (a
+        :mod:`netsim.timefunc` object or mapping such as ``{"shape": "half-sine", "amplitude":
+        "5 kN", "duration": "80 ms"}``) or a callable of t [s]."""
         return self.add(name, "force", node, F=F)
 
     # -- views ----------------------------------------------------------------------------------
@@ -206,6 +209,9 @@ def check_params(name: str, cls: type[Element], given: dict[str, Any]) -> dict[s
     A ``kind="curve"`` parameter takes a mapping ``{deflection: [...], force: [...]}`` or
     ``{file: PATH}`` (relative to the working directory), an array-like (2, n) or a pair
     ``(deflections, forces)`` in SI, and becomes a float array (2, n) (:mod:`netsim.curves`).
+    A ``kind="function"`` parameter takes a constant, a time function's mapping (files relative
+    to the working directory) or object, whose unit is checked, or any callable of t [s]
+    (:mod:`netsim.timefunc`).
     """
     declared = {p.name: p for p in cls.parameters}
     extra = sorted(set(given) - set(declared))
@@ -233,12 +239,20 @@ def check_params(name: str, cls: type[Element], given: dict[str, Any]) -> dict[s
                     f"element '{name}' ({cls.type_name}): {key_path((pname, *exc.path))}: "
                     f"{exc.message}"
                 ) from None
+        elif par.kind == "function":
+            try:
+                value = read_function(value, par.unit, what=pname)
+            except KeyPathError as exc:
+                raise NetsimError(
+                    f"element '{name}' ({cls.type_name}): {key_path((pname, *exc.path))}: "
+                    f"{exc.message}"
+                ) from None
         elif isinstance(value, str):
             try:
                 value = to_si(value, par.unit)
             except NetsimError as exc:
                 raise NetsimError(f"element '{name}' ({cls.type_name}): {pname}: {exc}") from None
-        elif not (par.kind == "function" and callable(value)):
+        else:
             try:
                 value = float(value)
             except (TypeError, ValueError):

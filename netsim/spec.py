@@ -56,9 +56,9 @@ from pydantic import (
 from yaml.constructor import SafeConstructor
 from yaml.resolver import Resolver
 
-from netsim import curves
+from netsim import curves, timefunc
 from netsim.elements import element_types
-from netsim.errors import NetsimError
+from netsim.errors import KeyPathError, NetsimError
 from netsim.network import Network
 from netsim.solve import METHODS
 from netsim.units import shorten, split_quantity, to_si
@@ -90,6 +90,25 @@ def _mapping(value: Any) -> Any:
 
 
 Curve = Annotated[dict[str, Any], BeforeValidator(_mapping), WithJsonSchema(curves.JSON_SCHEMA)]
+
+
+def _function(value: Any) -> Any:
+    # a constant, or a time function's mapping, read by netsim.timefunc with the lines
+    if isinstance(value, bool) or not isinstance(value, int | float | str | dict):
+        got = str(value).lower() if isinstance(value, bool) else shorten(value)
+        raise ValueError(
+            "expected a number, a quantity such as '5 kN', a parameter name, or a time function "
+            "{shape: ...}, {table: {t: [...], value: [...]}}, {file: PATH, ...} or "
+            f"{{pulse: PATH, ...}}, got {got}"
+        )
+    return value
+
+
+Function = Annotated[
+    float | str | dict[str, Any],
+    BeforeValidator(_function),
+    WithJsonSchema(timefunc.JSON_SCHEMA),
+]
 
 
 class NodeSpec(BaseModel):
@@ -145,6 +164,10 @@ def _spec_models(types: tuple) -> dict[str, type[BaseModel]]:
             if p.kind == "curve":
                 desc = f"{p.description} [deflection m, force N]"
                 fields[p.name] = (Curve, Field(default, description=desc))
+                continue
+            if p.kind == "function":
+                desc = f"{p.description} [{p.unit or '-'}]"
+                fields[p.name] = (Function, Field(default, description=desc))
                 continue
             desc = f"{p.description} [{p.unit or '-'}]"
             fields[p.name] = (Quantity, Field(default, description=desc))
@@ -463,12 +486,24 @@ class Model:
         :mod:`netsim.curves`); errors name ``file:line elements.E.curve.force[2]``."""
         try:
             return curves.read_curve(value, self.folder, self._si)
-        except curves.CurveError as exc:
-            full = (*path, *exc.path)
-            dotted = ".".join(map(str, full))
-            loc = self.where(*full)
-            where = loc[: len(loc) - len(dotted)] + curves.key_path(full)
-            raise NetsimError(exc.message, where) from None
+        except KeyPathError as exc:
+            raise self._inside(exc, path) from None
+
+    def function(self, value: Any, unit: str, *path: Any) -> Any:
+        """The ``kind="function"`` value at key ``path`` in SI ``unit``: a constant (float) or
+        a :class:`~netsim.timefunc.TimeFunction`; errors name ``file:line
+        elements.E.F.table.t[2]``."""
+        try:
+            return timefunc.read_function(value, unit, self.folder, self._si, str(path[-1]))
+        except KeyPathError as exc:
+            raise self._inside(exc, path) from None
+
+    def _inside(self, exc: KeyPathError, path: tuple) -> NetsimError:
+        """``exc`` raised inside the value at ``path``, located at ``file:line`` of its key."""
+        full = (*path, *exc.path)
+        dotted = ".".join(map(str, full))
+        loc = self.where(*full)
+        return NetsimError(exc.message, loc[: len(loc) - len(dotted)] + curves.key_path(full))
 
     # -- building -------------------------------------------------------------------------------
     def network(self) -> Network:
@@ -520,7 +555,10 @@ class Model:
                 if p.kind == "curve":
                     params[p.name] = self.curve(raw, "elements", name, p.name)
                     continue
-                params[p.name] = self.quantity(raw, p.unit, "elements", name, p.name)
+                if p.kind == "function":
+                    params[p.name] = self.function(raw, p.unit, "elements", name, p.name)
+                else:
+                    params[p.name] = self.quantity(raw, p.unit, "elements", name, p.name)
                 problem = p.check(params[p.name])
                 if problem:
                     raise NetsimError(problem, self.where("elements", name, p.name))
@@ -653,16 +691,17 @@ class Model:
         for el in data.get("elements", {}).values():
             for p in types[el["type"]].parameters:
                 value = el.get(p.name)
-                if p.kind != "curve" or not isinstance(value, dict):
+                if p.kind not in ("curve", "function") or not isinstance(value, dict):
                     continue
-                file = value.get("file")
+                key = "pulse" if "pulse" in value else "file"
+                file = value.get(key)
                 if not isinstance(file, str) or Path(os.path.expanduser(file)).is_absolute():
                     continue
                 target = os.path.abspath(curves.resolve(file, self.folder))
                 try:
-                    value["file"] = Path(os.path.relpath(target, folder)).as_posix()
+                    value[key] = Path(os.path.relpath(target, folder)).as_posix()
                 except ValueError:  # another drive (Windows): no relative path exists
-                    value["file"] = target
+                    value[key] = target
 
     def with_overrides(self, assignments: list[str]) -> Model:
         """A copy with ``NAME=VALUE`` assignments applied: a parameter name, or a dotted key
@@ -876,9 +915,13 @@ def from_network(net: Network, t_end: float, dt: float | None = None) -> Model:
         d.update(dict(zip(el.type.ports, el.nodes)))
         kinds = {p.name: p.kind for p in el.type.parameters}
         for k, v in el.params.items():
+            if isinstance(v, timefunc.TimeFunction) and v.mapping is not None:
+                d[k] = v.to_mapping()
+                continue
             if callable(v):
                 raise NetsimError(
-                    f"element '{el.name}': a function of time cannot be written to YAML"
+                    f"element '{el.name}': a function of time cannot be written to YAML (only "
+                    "a netsim.timefunc shape, table, file or pulse can)"
                 )
             d[k] = curves.to_mapping(v) if kinds.get(k) == "curve" else v
         elements[el.name] = d

@@ -13,6 +13,9 @@ a quantity string is read with a strict grammar before pint sees any of it::
     factor   := name [("^" | "**") [+-] digit]  |  "(" unit ")" [power]    (nesting <= 2)
     name     := a letter or "_", then letters, digits or "_"  (kg, km, N, µm, standard_gravity)
 
+Where an acceleration is expected, the unit ``g`` (also ``gn``, ``g0``) is the standard gravity
+9.80665 m/s^2, as crash data write it (``"-20 g"``); elsewhere pint reads ``g`` as the gram.
+
 Only the unit text goes to pint (``parse_units``), and its conversion factor to the target unit
 is cached, so a fit that reads the same units thousands of times parses each once.  The pint
 registry is built on first use (its parsed definitions cached on disk), so a model given in
@@ -130,22 +133,29 @@ def _unit_ok(unit: str) -> bool:
     return state in ("after", "done") and depth == 0
 
 
+GRAVITY = ("g", "gn", "g0")  # unit texts read as the standard gravity 9.80665 m/s^2
+_ACCELERATION = {"[length]": 1, "[time]": -2}
+
+
 @functools.lru_cache(maxsize=1024)
 def _factor(unit: str, target: str) -> float:
     """SI value of one ``unit`` expressed in ``target`` (checked for dimension)."""
     ureg = registry()
+    goal = ureg.parse_units(target) if target else ureg.dimensionless
+    if unit in GRAVITY and ureg.Quantity(1, goal).dimensionality == _ACCELERATION:
+        unit = "standard_gravity"  # pint's g is the gram; where an acceleration goes, it is g0
     try:
         source = ureg.parse_units(unit)
     except Exception:
         raise NetsimError(
             f"unknown unit '{unit}' (write SI or common units such as kg, m, s, N, km/h, ms)"
         ) from None
-    goal = ureg.parse_units(target) if target else ureg.dimensionless
     if ureg.Quantity(1, source).dimensionality != ureg.Quantity(1, goal).dimensionality:
         shown = f"{ureg.Quantity(1, source).units:~}" or "no unit"
+        gram = unit in GRAVITY and " (g is the gravity only where an acceleration goes)"
         raise NetsimError(
             f"has units of {shown} ({ureg.Quantity(1, source).dimensionality}), expected "
-            f"{target or 'no unit'} ({ureg.Quantity(1, goal).dimensionality})"
+            f"{target or 'no unit'} ({ureg.Quantity(1, goal).dimensionality}){gram or ''}"
         )
     if ureg.Quantity(0.0, source).to(goal).magnitude != 0.0:
         # an offset scale (degC): a factor would be wrong
