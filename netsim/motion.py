@@ -116,6 +116,9 @@ def prescribed_motion(kind: str, fn, x0: float = 0.0, v0: float = 0.0) -> Prescr
     if not callable(fn):
         value = float(fn)
         fn = np.polynomial.Polynomial([value])
+    if kind == "acceleration" and hasattr(fn, "velocity") and hasattr(fn, "crush"):
+        # a measured pulse: drive with netsim pulse's own processed velocity (and so its crush)
+        kind, fn = "velocity", fn.velocity()
     breaks = np.asarray(getattr(fn, "breakpoints", np.zeros(0)), dtype=float)
     if isinstance(fn, np.polynomial.Polynomial):
         breaks = np.zeros(0)

@@ -341,8 +341,6 @@ def _run_segments(ode, t_end, t_out, method, rtol, atol, builtin, events, progre
             if m == "exact":
                 run = _run_exact(ode, t0, t_end, t_out, builtin, events)
             else:
-                later = breaks[breaks > t0 * (1 + 1e-15) + 1e-300]
-                t_stop = float(later[0]) if len(later) else t_end
                 run = _run_ivp(
                     ode,
                     t0,
@@ -355,7 +353,7 @@ def _run_segments(ode, t_end, t_out, method, rtol, atol, builtin, events, progre
                     events,
                     progress,
                     at_zero,
-                    t_stop,
+                    breaks,
                 )
             held = {id(g): {k: v.copy() for k, v in g.held.items()} for g in modal}
             segments.append((ode, run, held))
@@ -618,11 +616,21 @@ def _interp(F: np.ndarray, tau: np.ndarray) -> np.ndarray:
 
 # -- the time-stepping path -------------------------------------------------------------------
 def _run_ivp(
-    ode, t0, t_end, t_out, method, rtol, atol, builtin, events, progress, at_zero=(), t_stop=None
+    ode,
+    t0,
+    t_end,
+    t_out,
+    method,
+    rtol,
+    atol,
+    builtin,
+    events,
+    progress,
+    at_zero=(),
+    breaks=(),
 ) -> _Run:
-    """One segment from ``t0`` by ``solve_ivp``, to ``t_end``, to the first guard crossing
-    (terminal events of solve_ivp), or to the breakpoint ``t_stop`` of an input."""
-    t_stop = t_end if t_stop is None else t_stop
+    """One segment from ``t0`` by ``solve_ivp``, to ``t_end`` or to the first guard crossing
+    (terminal events of solve_ivp), restarted at every one of the inputs' ``breaks``."""
     from scipy.integrate import solve_ivp  # here: the exact path never pays for its import
 
     options: dict = {}
@@ -656,34 +664,46 @@ def _run_ivp(
 
     guards = _guards(ode)
     wrapped = [_wrap(ode, e) for e in events] + _guard_events(
-        ode, guards, at_zero, t0 + ARM_WINDOW * (t_stop - t0)
+        ode, guards, at_zero, t0 + ARM_WINDOW * (t_end - t0)
     )
-    sol = solve_ivp(
-        fun,
-        (t0, t_stop),
-        ode.y0,
-        method=method,
-        rtol=rtol,
-        atol=atol,
-        events=wrapped or None,
-        dense_output=True,
-        **options,
-    )
+    # restart at every breakpoint of the inputs rather than step across it, within this one
+    # segment (a measured table has a corner at every sample)
+    breaks = np.asarray(breaks, dtype=float)
+    edges = np.concatenate([[t0], breaks[(breaks > t0) & (breaks < t_end)], [t_end]])
+    pieces, y0 = [], ode.y0
+    for a, b in zip(edges[:-1], edges[1:]):
+        piece = solve_ivp(
+            fun,
+            (a, b),
+            y0,
+            method=method,
+            rtol=rtol,
+            atol=atol,
+            events=wrapped or None,
+            dense_output=True,
+            **options,
+        )
+        pieces.append(piece)
+        if piece.status != 0 or diverged:
+            break
+        y0 = piece.y[:, -1]
+    sol = _joined(pieces)
     if diverged:
         raise SolverError(
             f"the solution diverged at t = {diverged[0]:.6g} s (|state| beyond {DIVERGED:g}); "
             "check the elements' laws and parameters for a force that grows without bound, "
-            "or try --method Radau"
+            f"or try --method {'LSODA' if method == 'Radau' else 'Radau'}"
         )
     if sol.status < 0:
+        other = " or ".join(m for m in ("Radau", "LSODA") if m != method)
         raise SolverError(
             f"the solver ({method}) failed at t = {sol.t[-1]:.6g} s: {sol.message}; try "
-            "--method Radau, looser --rtol/--atol, or check the model's parameters"
+            f"--method {other}, looser --rtol/--atol, or check the model's parameters"
         )
     run_end = float(sol.t[-1])
     t_events = list(sol.t_events or [])
     fired = [gd for gd, te in zip(guards, t_events[len(events) :]) if len(te)]
-    stopped = (bool(fired) and sol.status == 1) or (sol.status == 0 and t_stop < t_end)
+    stopped = bool(fired) and sol.status == 1
     dense = sol.sol
     y_events = sol.y_events or []
     missed = None
@@ -716,6 +736,41 @@ def _run_ivp(
     if builtin and len(sol.t) > 1:
         _locate_builtin_ivp(ode, run, builtin, sol, dense, run_end)
     return run
+
+
+def _joined(pieces: list):
+    """One solve_ivp result from runs over consecutive intervals: times, states, events and a
+    dense output that dispatches to each piece's own."""
+    if len(pieces) == 1:
+        return pieces[0]
+    t = np.concatenate([pieces[0].t] + [p.t[1:] for p in pieces[1:]])
+    y = np.hstack([pieces[0].y] + [p.y[:, 1:] for p in pieces[1:]])
+    bounds = np.array([p.t[-1] for p in pieces[:-1]])
+
+    def dense(tt):
+        tt = np.atleast_1d(np.asarray(tt, dtype=float))
+        k = np.searchsorted(bounds, tt, side="left")
+        out = np.empty((y.shape[0], len(tt)))
+        for j in np.unique(k):
+            sel = k == j
+            out[:, sel] = pieces[j].sol(tt[sel])
+        return out
+
+    last = pieces[-1]
+    n_ev = len(last.t_events or [])
+    t_events = [np.concatenate([p.t_events[e] for p in pieces]) for e in range(n_ev)]
+    y_events = [
+        np.vstack([p.y_events[e].reshape(-1, y.shape[0]) for p in pieces]) for e in range(n_ev)
+    ]
+    return SimpleNamespace(
+        t=t,
+        y=y,
+        sol=dense,
+        status=last.status,
+        message=last.message,
+        t_events=t_events or None,
+        y_events=y_events or None,
+    )
 
 
 def _missed_guard(ode: ReducedODE, guards: list[_Guard], sol, arm_at, rtol: float):

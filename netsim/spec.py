@@ -111,14 +111,28 @@ Function = Annotated[
 ]
 
 
+class PrescribedSpec(BaseModel):
+    """The motion that drives a node: exactly one of position, velocity or acceleration."""
+
+    model_config = ConfigDict(extra="forbid")
+    position: Function | None = Field(None, description="position [m] as a time function")
+    velocity: Function | None = Field(None, description="velocity [m/s] as a time function")
+    acceleration: Function | None = Field(
+        None, description="acceleration [m/s^2] as a time function (g allowed; or a pulse)"
+    )
+
+
 class NodeSpec(BaseModel):
-    """A node: a mass, a zero-mass joint (no mass given) or a fixed obstacle."""
+    """A node: a mass, a zero-mass joint (no mass given), a fixed obstacle or a driven node."""
 
     model_config = ConfigDict(extra="forbid")
     mass: Quantity | None = Field(None, description="mass [kg]; omitted: a zero-mass node")
     fixed: StrictBool = Field(False, description="held at x0 for all time (pole, barrier)")
     x0: Quantity | None = Field(None, description="initial position [m], +x toward the obstacle")
     v0: Quantity | None = Field(None, description="initial velocity [m/s], +x toward the obstacle")
+    prescribed: PrescribedSpec | None = Field(
+        None, description="driven: its motion given as a function of time (from x0 and v0)"
+    )
 
 
 class SimulateSpec(BaseModel):
@@ -505,6 +519,24 @@ class Model:
         loc = self.where(*full)
         return NetsimError(exc.message, loc[: len(loc) - len(dotted)] + curves.key_path(full))
 
+    def _prescribed(self, name: str, node: NodeSpec) -> dict[str, Any]:
+        """``{kind: time function}`` of a driven node, exactly one kind given."""
+        given = {k: v for k, v in node.prescribed.model_dump().items() if v is not None}
+        where = self.where("nodes", name, "prescribed")
+        if len(given) != 1:
+            raise NetsimError(
+                "give exactly one of position, velocity or acceleration, got "
+                f"{', '.join(given) or 'none'}",
+                where,
+            )
+        if node.fixed:
+            raise NetsimError(
+                "a node cannot be both fixed and prescribed: drop fixed, or the motion", where
+            )
+        ((kind, raw),) = given.items()
+        unit = {"position": "m", "velocity": "m/s", "acceleration": "m/s^2"}[kind]
+        return {kind: self.function(raw, unit, "nodes", name, "prescribed", kind)}
+
     # -- building -------------------------------------------------------------------------------
     def network(self) -> Network:
         """The :class:`Network` this file describes (SI values, checked)."""
@@ -526,7 +558,8 @@ class Model:
                         "zero-mass node)",
                         self.where("nodes", name, "mass"),
                     )
-                net.node(name, mass=mass, fixed=node.fixed, x0=x0, v0=v0)
+                motion = self._prescribed(name, node) if node.prescribed else None
+                net.node(name, mass=mass, fixed=node.fixed, x0=x0, v0=v0, prescribed=motion)
             except NetsimError as exc:
                 if exc.where:
                     raise

@@ -82,3 +82,62 @@ def test_prescribed_and_fixed_is_refused():
         netsim.Network().node("n", fixed=True, prescribed={"velocity": 1.0})
     with pytest.raises(netsim.NetsimError, match="did you mean 'acceleration'"):
         netsim.Network().node("n", prescribed={"acceleraton": 1.0})
+
+
+ROOT = __import__("pathlib").Path(__file__).parents[1]
+OCCUPANT = """\
+name: occupant
+nodes:
+  vehicle: {{v0: 15.858 m/s, prescribed: {{acceleration: {{pulse: {data}, curve: 93, cfc: 60}}}}}}
+  occupant: {{mass: 75 kg, v0: 15.858 m/s}}
+elements:
+  belt: {{type: contact, from: occupant, to: vehicle, k: 50 kN/m, c: 1 kN*s/m, gap: 5 cm}}
+simulate: {{t_end: 0.1 s, dt: 1 ms}}
+"""
+
+
+def test_a_measured_pulse_drives_a_node_as_netsim_pulse_processes_it(tmp_path):
+    from netsim.cli import main
+
+    data = ROOT / "data" / "nhtsa-10146" / "v10146.EV5"
+    model = tmp_path / "occupant.yaml"
+    model.write_text(OCCUPANT.format(data=data))
+    assert main(["simulate", str(model), "--out", str(tmp_path / "r.csv")]) == 0
+    assert (
+        main(["pulse", str(data), "--curve", "93", "--cfc", "60", "--out", str(tmp_path / "p.csv")])
+        == 0
+    )
+    r = np.genfromtxt(tmp_path / "r.csv", delimiter=",", names=True)
+    p = np.genfromtxt(tmp_path / "p.csv", delimiter=",", names=True)
+    on = np.isin(np.round(p["t_s"], 9), np.round(r["t"], 9))
+    assert on.sum() == len(r["t"])
+    assert np.max(np.abs(r["vehiclex"] - p["x_m"][on])) < 1e-9
+    assert np.max(np.abs(r["vehiclev"] - p["v_ms"][on])) < 1e-9
+
+
+@pytest.mark.parametrize(
+    "node, message",
+    [
+        ("{fixed: true, prescribed: {velocity: 1 m/s}}", "both fixed and prescribed"),
+        ("{prescribed: {velocity: 1 m/s, position: 1 m}}", "exactly one of position"),
+        ("{prescribed: {velocity: 1 kg}}", "prescribed.velocity"),
+        (
+            "{prescribed: {acceleration: {table: {t: [0 ms, 2 ms, 1 ms], "
+            "value: [0 g, 1 g, 2 g]}}}}",
+            "prescribed.acceleration.table.t",
+        ),
+    ],
+)
+def test_bad_prescribed_nodes_are_one_line_errors(tmp_path, capsys, node, message):
+    from netsim.cli import main
+
+    model = tmp_path / "m.yaml"
+    model.write_text(
+        f"name: m\nnodes:\n  sled: {node}\n  dummy: {{mass: 75 kg}}\n"
+        "elements:\n  belt: {type: spring, from: dummy, to: sled, k: 1 kN/m}\n"
+        "simulate: {t_end: 0.1 s, dt: 1 ms}\n"
+    )
+    assert main(["simulate", str(model)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert "m.yaml:3 " in err and message in err, err
