@@ -47,8 +47,11 @@ def is_lti(ode: ReducedODE) -> bool:
     """True when ``ode`` is linear, time-invariant (no prescribed motion, no source varying in
     time) and has no internal element states."""
     dae = ode.dae
-    return ode.linear and ode.nz == 0 and not dae.prescribed and all(
-        g.time_invariant for g in dae.groups
+    return (
+        ode.linear
+        and ode.nz == 0
+        and not dae.prescribed
+        and all(g.time_invariant for g in dae.groups)
     )
 
 
@@ -130,9 +133,13 @@ def _power_forms(ode: ReducedODE, free: np.ndarray) -> tuple[np.ndarray, np.ndar
             own = [int(slot[i]) for i in nodes if slot[i] >= 0]
             var = own + [k + nf for k in own]
             pairs.update((a, b) for a in var for b in var if a < b)
-    iu, ju = (np.array(c, dtype=np.int64) for c in zip(*sorted(pairs))) if pairs else (
-        np.zeros(0, dtype=np.int64),
-        np.zeros(0, dtype=np.int64),
+    iu, ju = (
+        (np.array(c, dtype=np.int64) for c in zip(*sorted(pairs)))
+        if pairs
+        else (
+            np.zeros(0, dtype=np.int64),
+            np.zeros(0, dtype=np.int64),
+        )
     )
     eye = np.eye(m)
     Q = np.hstack([np.zeros((m, 1)), eye, -eye, eye[:, iu] + eye[:, ju]])
@@ -191,6 +198,10 @@ def step_limits(Jh: np.ndarray, w0: np.ndarray, t_end: float) -> tuple[np.ndarra
     return cuts, steps
 
 
+class TooManySteps(NetsimError):
+    """The exact flow over the requested span would need more than ``MAX_POINTS`` steps."""
+
+
 class ExactFlow:
     """The exact flow of an LTI network on a grid through the requested output times.
 
@@ -199,7 +210,14 @@ class ExactFlow:
     the step ends and Gauss nodes of every step, for event location.
     """
 
-    def __init__(self, ls: LinearSystem, w0: np.ndarray, t_end: float, outputs: np.ndarray):
+    def __init__(
+        self,
+        ls: LinearSystem,
+        w0: np.ndarray,
+        t_end: float,
+        outputs: np.ndarray,
+        max_points: int = MAX_POINTS,
+    ):
         self.ls = ls
         cuts, steps = step_limits(ls.Jh, w0, t_end)
         marks = np.unique(np.concatenate([outputs, cuts, [0.0, t_end]]))
@@ -207,9 +225,9 @@ class ExactFlow:
         limit = steps[np.searchsorted(cuts, marks[:-1], side="right") - 1]
         q = np.maximum(1, np.ceil(gaps / limit * (1 - 1e-12))).astype(np.int64)
         total = int(q.sum()) + 1
-        if total > MAX_POINTS:
+        if total > max_points:
             fast = np.abs(np.linalg.eigvals(ls.Jh)).max()
-            raise NetsimError(
+            raise TooManySteps(
                 f"the exact solution would need {total:,} steps (a mode of {fast:.3g} rad/s "
                 f"stays alive over {t_end:g} s); shorten t_end, or choose a time-stepping "
                 "method (--method LSODA)"

@@ -298,4 +298,7 @@ def check_params(name: str, cls: type[Element], given: dict[str, Any]) -> dict[s
         if problem:
             raise NetsimError(f"element '{name}' ({cls.type_name}): {problem}")
         out[pname] = value
+    problem = cls.check_values(out)
+    if problem:
+        raise NetsimError(f"element '{name}' ({cls.type_name}): {problem}")
     return out

@@ -45,7 +45,16 @@ from netsim.events import (
     illinois,
     locate_user,
 )
-from netsim.linear import BARY, MIN_STEPS, NODES, ExactFlow, is_lti, linear_system
+from netsim.linear import (
+    BARY,
+    MAX_POINTS,
+    MIN_STEPS,
+    NODES,
+    ExactFlow,
+    TooManySteps,
+    is_lti,
+    linear_system,
+)
 from netsim.network import Network
 from netsim.reduce import ReducedODE, reduce
 from netsim.results import Results, Snapshot
@@ -203,6 +212,13 @@ def simulate(
             except SolverError as exc:
                 failure, crashed = str(exc), exc
                 continue
+            except (np.linalg.LinAlgError, FloatingPointError, OverflowError) as exc:
+                crashed = SolverError(
+                    f"the numerics failed ({type(exc).__name__}: {exc}); check the model's "
+                    "parameters for values of wildly different magnitude (a gap of 1e150 m?)"
+                )
+                failure = str(crashed)
+                continue
             caught = sorted({f"{w.category.__name__}: {w.message}" for w in seen})
         m = "+".join(used)
         info = {
@@ -276,6 +292,10 @@ MAX_AT_ONCE = 8  # transitions of one element at one instant before it counts as
 # it rises above this fraction of its scale: a time-stepper's own error (rtol of the motion)
 # must not make a crush that just stopped at its largest value reload at once, and chatter.
 ARM = 1e-7
+# a segment with guards is solved exactly over windows of at most this many steps: its modes
+# may hold a fast mode only briefly (a stiff contact, closed for a moment), so a window far
+# shorter than the run usually ends at a transition anyway
+WINDOW_POINTS = 20_000
 ARM_WINDOW = 1e-6  # ... or once this fraction of the segment has passed, whatever its level
 GRAZE = 10.0  # a guard scanned on a time-stepper's dense output falls below GRAZE rtol
 
@@ -314,7 +334,7 @@ def _run_segments(ode, t_end, t_out, method, rtol, atol, builtin, events, progre
     segments: list = []
     transitions: list[Transition] = []
     used: list[str] = []
-    t0, at_once = 0.0, 0
+    t0, at_once, same = 0.0, 0, 0
     breaks = _breakpoints(dae, t_end)
     try:
         while True:
@@ -359,9 +379,19 @@ def _run_segments(ode, t_end, t_out, method, rtol, atol, builtin, events, progre
             segments.append((ode, run, held))
             if run.stop is None:
                 break
+            t_prev = t0
             t0, y_stop, fired = run.stop
             x, v, z, E = _state_at(ode, t0, y_stop)
             at_once = 0
+            same = same + 1 if fired and t0 - t_prev <= 1e-12 * t_end else 0
+            if same > MAX_AT_ONCE * max(len(_guards(ode)), 1):
+                names = sorted({gd.group.names[gd.i] for gd in fired})
+                raise SolverError(
+                    f"element(s) {', '.join(names)} switch mode back and forth at t = {t0:.6g} s "
+                    "without the motion moving on (a contact that carries no force, e.g. on a "
+                    "zero-mass node held by nothing else?); try --method exact for a "
+                    "piecewise-linear network, or give the node a small mass"
+                )
             if len(transitions) >= MAX_TRANSITIONS:
                 raise SolverError(
                     f"more than {MAX_TRANSITIONS:,} mode transitions by t = {t0:.6g} s: the "
@@ -460,10 +490,28 @@ def _run_exact(ode, t0, t_end, t_out, builtin, events) -> _Run:
     outputs = np.linspace(0.0, t_end, MIN_STEPS + 1) if t_out is None else t_out
     horizon = t_end - t0
     local = outputs[outputs >= t0] - t0
-    flow = ExactFlow(ls, w0, horizon, np.clip(local, 0.0, horizon))
+    guards = _guards(ode)
+    while True:
+        try:
+            flow = ExactFlow(
+                ls,
+                w0,
+                horizon,
+                np.clip(local, 0.0, horizon),
+                WINDOW_POINTS if guards else MAX_POINTS,
+            )
+            break
+        except TooManySteps:
+            # a fast mode that lives only in these modes (a stiff contact, closed for a short
+            # while): follow it over a window, then go on from there
+            if not guards or horizon < 1e-9 * t_end:
+                raise
+            horizon /= 8
     run_end = horizon
     stop = None
-    guards = _guards(ode)
+    if horizon < t_end - t0:  # the window ends the segment, with no transition
+        W, E = flow.at(np.array([horizon]))
+        stop = [t0 + horizon, _y_of(ode, W, E, E0)[:, 0], []]
     if guards:
         rows = _guard_rows(ode, ls)
         g, dg = flow.step_values(np.vstack([rows, rows @ ls.Jh])).reshape(

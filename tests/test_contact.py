@@ -550,3 +550,50 @@ def test_time_stepper_finds_a_grazing_closing(method):
     got = np.array([tr.time for tr in res.transitions])
     assert np.max(np.abs(got - np.array(ref))) < 2e-6  # s, of closings 2.8e-4 s long
     assert res.energy_balance_error < 1e-6
+
+
+def test_a_stiff_contact_over_a_long_run_is_followed_in_windows_on_the_exact_path():
+    """A ball pushed onto a stiff contact (k = 1e9 N/m) bounces over 4 s (632,000 steps of the
+    fast mode over the run, more than the exact path takes at once): the fast mode lives only
+    while it touches, so the exact path follows it over windows instead of refusing the run;
+    every opening leaves at the speed the constant force gave it (elastic contact)."""
+    net = (
+        netsim.Network("ball")
+        .node("ball", mass=1.0, x0=-0.05)
+        .fixed("floor")
+        .force("push", "ball", 10.0)
+        .add("c", "contact", "ball", "floor", k=1e9)
+    )
+    res = netsim.simulate(net, 4.0, dt=1e-2)
+    assert res.info["method"] == "exact"
+    v_hit = np.sqrt(2 * 10.0 * 0.05)  # from rest over 5 cm at 10 m/s^2
+    opens = [tr.time for tr in res.transitions if tr.new == "open"]
+    assert len(opens) == 20
+    # in contact it oscillates about p_e = F/k with w = sqrt(k/m), from p = 0 at v_hit: it
+    # touches for (pi + 2 atan(p_e w / v_hit)) / w
+    w = np.sqrt(1e9 / 1.0)
+    touch = (np.pi + 2 * np.arctan(10.0 / 1e9 * w / v_hit)) / w
+    period = 2 * v_hit / 10.0 + touch  # flight up and down, plus contact
+    first = np.sqrt(2 * 0.05 / 10.0) + touch
+    assert opens[:5] == pytest.approx(first + period * np.arange(5), rel=1e-9)
+    assert res.energy_balance_error < 1e-9
+
+
+def test_a_contact_that_carries_no_force_is_an_error_on_the_time_steppers_not_a_hang():
+    """car -contact- joint (zero mass) -contact with a gap- pole: until the second contact
+    closes, the first carries exactly no force (the joint is held by nothing else), and a
+    time-stepper sees it switch back and forth at one instant; the exact path resolves it."""
+    net = (
+        netsim.Network()
+        .mass("car", 100.0, v0=10.0)
+        .node("joint")
+        .fixed("pole")
+        .add("c1", "contact", "car", "joint", k=1e6)
+        .add("c2", "contact", "joint", "pole", k=3e6, gap=0.05)
+    )
+    res = netsim.simulate(net, 0.05, dt=1e-4)
+    k_eq = 1e6 * 3e6 / 4e6
+    t_sep = 0.005 + np.pi * np.sqrt(100.0 / k_eq)
+    assert [t.time for t in res.transitions][-1] == pytest.approx(t_sep, rel=1e-12)
+    with pytest.raises(netsim.SolverError, match="switch mode back and forth"):
+        netsim.simulate(net, 0.05, dt=1e-4, method="BDF")

@@ -144,3 +144,11 @@ def test_bad_crush_springs_are_one_line_errors(tmp_path, capsys, entry, message)
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
     assert f"crush.yaml:6 {message}" in err, err
+
+
+def test_an_unloading_softer_than_the_curve_is_refused():
+    """k_unload below the largest secant scale F(d)/d would unload to zero force at a negative
+    crush and give back more energy than the crush took (restitution above 1)."""
+    with pytest.raises(netsim.NetsimError, match="below the curve's largest secant stiffness"):
+        crush_net(([0.0, 0.2], [0.0, 2e5]), ku=1e5)
+    crush_net(([0.0, 0.2], [0.0, 2e5]), ku=1e6)  # equal to the secant: a purely elastic unload

@@ -159,6 +159,12 @@ class Element:
     def __len__(self) -> int:
         return len(self.names)
 
+    @classmethod
+    def check_values(cls, params: dict[str, Any]) -> str | None:
+        """Why one instance's SI parameter values (checked one by one already) do not make a
+        sound element together; None when they do."""
+        return None
+
     # -- discrete modes (optional; see the module docstring) ------------------------------------
     @property
     def modal(self) -> bool:

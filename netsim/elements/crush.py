@@ -48,6 +48,27 @@ class CrushSpring(TwoNodeElement):
         Output("permanent_crush", "m", "deflection at which it unloads to zero force"),
     )
 
+    @classmethod
+    def check_values(cls, params):
+        """``k_unload`` must be at least the curve's largest secant stiffness ``scale F(d)/d``:
+        a softer unloading line would reach zero force only at a negative crush, pushing the
+        bodies apart beyond where they touched and giving back more energy than the crush
+        took (a coefficient of restitution above 1)."""
+        from scipy.interpolate import PchipInterpolator
+
+        d, f = np.asarray(params["curve"], dtype=float)
+        dd = np.linspace(max(d[0], 0.0), d[-1], 2001)[1:]
+        if len(dd) == 0:
+            return None
+        secant = float(np.max(params["scale"] * PchipInterpolator(d, f)(dd) / dd))
+        if params["k_unload"] < secant * (1 - 1e-9):
+            return (
+                f"k_unload = {params['k_unload']:.6g} N/m is below the curve's largest secant "
+                f"stiffness {secant:.6g} N/m (scale F(d)/d): the unloading would give back more "
+                "energy than the crush took; use k_unload >= that"
+            )
+        return None
+
     def __init__(self, names, nodes, params, n_nodes):
         from scipy.interpolate import PchipInterpolator
 
