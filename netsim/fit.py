@@ -8,8 +8,16 @@ the masses are rescaled to the test's mass when it is given; both are written th
 parameters the nodes refer to, so the fitted file's ``parameters`` hold the test's values.
 Held quantities cannot be fitted: asking for them is refused (:func:`fit` raises NetsimError).
 
+**Several channels at once.** One model can be fitted to several channels of one test
+(:class:`Channel`: a pulse, the node that carries its accelerometer, a weight ``w``), a
+two-mass model to a compartment and an engine channel, say.  The residual stacks the channels'
+residuals, each scaled as a single channel's is (by that channel's peak crush or acceleration)
+and multiplied by ``sqrt(w)``, so the cost is the weighted sum of the channels' costs.  The
+channels share one run of the model over one window (the latest of their default windows) and
+one impact speed: channels whose V0 differ by more than V0_TOLERANCE are refused.
+
 **A cheap residual.** One evaluation builds the network of the parameter vector, reduces it once
-and integrates it only to the data times, keeping only the fitted node's crush (and its
+and integrates it only to the data times, keeping only the fitted nodes' crush (and their
 acceleration when the target needs it): no Results, no events, no other output column, no
 energy quadratures.
 
@@ -48,8 +56,9 @@ correlation beyond CORR_LIMIT in magnitude with another parameter; a fit stopped
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+import difflib
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -74,6 +83,7 @@ EXACT_NOISE = 1e-13  # relative accuracy of one exact propagation over a record
 PENALTY = 1e3  # scaled residual of a failed evaluation; a good fit's are O(0.01)
 RHS_BUDGET = 200_000  # right-hand sides per evaluation; a normal one needs about 1e3
 CORR_LIMIT = 0.99
+V0_TOLERANCE = 1e-3  # relative: channels of one test whose impact speeds differ more are refused
 
 
 class FitError(NetsimError):
@@ -82,6 +92,47 @@ class FitError(NetsimError):
 
 class _Failed(Exception):
     """One evaluation of the model failed; the message says why."""
+
+
+@dataclass
+class Channel:
+    """One measured channel of a test, to be fitted at one node of the model.
+
+    ``data`` is the processed pulse (SI, +x toward the obstacle); ``node`` the model's mass
+    node that carries the accelerometer (None: the heaviest mass); ``weight`` (> 0) multiplies
+    the channel's squared scaled residuals; ``source`` is what the fitted file records of it
+    (data file, channel, filter); ``label`` names it in messages (``--data FILE``).
+    """
+
+    data: Analysis
+    node: str | None = None
+    weight: float = 1.0
+    source: dict | None = None
+    label: str = ""
+
+
+@dataclass
+class ChannelFit:
+    """How the fitted model meets one channel: rms errors [m, m/s^2] over its window."""
+
+    node: str
+    weight: float
+    source: dict
+    v0: float  # [m/s], the channel's own (the model is held at the first channel's)
+    samples: int
+    rms_crush: float
+    rms_accel: float
+
+    def record(self) -> dict:
+        """The entry of the fitted file's ``fitted.channels``."""
+        return {
+            **self.source,
+            "node": self.node,
+            "weight": self.weight,
+            "v0_m_s": self.v0,
+            "rms_crush_m": self.rms_crush,
+            "rms_accel_m_s2": self.rms_accel,
+        }
 
 
 @dataclass
@@ -107,8 +158,10 @@ class FitResult:
     method: str = ""
     rtol: float = FIT_RTOL
     atol: float = FIT_ATOL
+    channels: list[ChannelFit] = field(default_factory=list)
 
     def as_dict(self) -> dict:
+        several = len(self.channels) > 1  # one channel's figures are the top level's
         return {
             "model": self.model.spec.name,
             "node": self.node,
@@ -134,6 +187,7 @@ class FitResult:
             "method": self.method,
             "rtol": self.rtol,
             "atol": self.atol,
+            **({"channels": [c.record() for c in self.channels]} if several else {}),
         }
 
 
@@ -218,13 +272,34 @@ def _write_name(model: Model, name: str) -> str:
 
 def _held(model: Model, masses: list[str], v0: float, mass: float | None) -> dict[str, float]:
     """Assignments holding every mass's v0 at ``v0`` [m/s] (and the masses at a total ``mass``
-    [kg]), through the parameters the nodes name."""
+    [kg]), through the parameters the nodes name.
+
+    A parameter that several of these keys share (one ``v0`` for a two-mass model's nodes) is
+    written itself when the keys are all its uses and get one value; otherwise each key gets
+    its value and the parameter would be left behind, stale and unused."""
     net = model.network()
-    out = {_write_name(model, f"nodes.{m}.v0"): float(v0) for m in masses}
+    values = {f"nodes.{m}.v0": float(v0) for m in masses}
     if mass:
         total = sum(net.nodes[m].mass for m in masses)
         for m in masses:
-            out[_write_name(model, f"nodes.{m}.mass")] = float(net.nodes[m].mass * mass / total)
+            values[f"nodes.{m}.mass"] = float(net.nodes[m].mass * mass / total)
+    params = model.spec.parameters
+    data = {k: v for k, v in model.to_dict().items() if k != "parameters"}
+    uses = list(_strings(data))
+    shared: dict[str, list[str]] = {}
+    for key in values:
+        _, node, attr = key.split(".")
+        raw = getattr(model.spec.nodes[node], attr)
+        if isinstance(raw, str) and raw.strip() in params:
+            shared.setdefault(raw.strip(), []).append(key)
+    out: dict[str, float] = {}
+    for key, value in values.items():
+        out[_write_name(model, key)] = value
+    for name, keys in shared.items():
+        if len(keys) > 1 and uses.count(name) == len(keys) and len({values[k] for k in keys}) == 1:
+            for k in keys:
+                del out[k]
+            out[name] = values[keys[0]]
     return out
 
 
@@ -255,7 +330,7 @@ def _refuse_held(model: Model, params: list[str], v0: float, mass: float | None)
                     raise NetsimError(f"cannot fit '{p}': the {key} of node '{name}' is {why}")
 
 
-# -- one evaluation: the fitted node's crush and acceleration at the data times ---------------
+# -- one evaluation: the fitted nodes' crush and acceleration at the data times ---------------
 def auto_method(ode: ReducedODE) -> str:
     """The integration method a fit (and compare) uses for ``ode`` under ``auto``."""
     if is_lti(ode):
@@ -342,20 +417,20 @@ def _integrate(ode: ReducedODE, t: np.ndarray, method: str, rtol: float, atol: f
 
 
 class _Simulator:
-    """Runs the model for parameter vectors: the fitted node's crush and acceleration."""
+    """Runs the model for parameter vectors: the fitted nodes' crush and acceleration."""
 
     def __init__(
         self,
         model: Model,
         held: dict[str, float],
         names: list[str],
-        node: str,
+        nodes: list[str],
         t: np.ndarray,
         method: str,
         rtol: float,
         atol: float,
     ) -> None:
-        self.model, self.names, self.node, self.t = model, names, node, t
+        self.model, self.names, self.nodes, self.t = model, names, nodes, t
         self.held = [f"{k}={v!r}" for k, v in held.items()]
         self.requested, self.rtol, self.atol = method, rtol, atol
         self.method = ""
@@ -363,14 +438,18 @@ class _Simulator:
     def assignments(self, values: np.ndarray) -> list[str]:
         return self.held + [f"{n}={float(v)!r}" for n, v in zip(self.names, values)]
 
-    def run(self, values: np.ndarray, accel: bool) -> tuple[np.ndarray, np.ndarray | None]:
-        """Crush [m] and (if ``accel``) acceleration [m/s^2] of the node at the data times."""
+    def run(
+        self, values: np.ndarray, accel: bool
+    ) -> dict[str, tuple[np.ndarray, np.ndarray | None]]:
+        """Per fitted node: crush [m] and (if ``accel``) acceleration [m/s^2] at the times."""
         try:
             ode = reduce(assemble(self.model.with_overrides(self.assignments(values)).network()))
             method = auto_method(ode) if self.requested == "auto" else self.requested
             self.method = method
-            i = ode.dae.node_names.index(self.node)
-            row = int(np.flatnonzero(ode.roles.inertial == i)[0])
+            rows = {
+                n: int(np.flatnonzero(ode.roles.inertial == ode.dae.node_names.index(n))[0])
+                for n in self.nodes
+            }
             if ode.dae.modal_groups:
                 # modes switch: the run loop of simulate, segment by segment
                 from netsim.solve import simulate
@@ -385,8 +464,7 @@ class _Simulator:
                     max_crush_of=[],
                 )
                 self.method = res.info["method"]
-                x = res[f"{self.node}.x"]
-                a = res[f"{self.node}.a"] if accel else None
+                out = {n: (res[f"{n}.x"], res[f"{n}.a"] if accel else None) for n in self.nodes}
             elif method == "exact":
                 if not is_lti(ode):
                     raise NetsimError(
@@ -394,28 +472,49 @@ class _Simulator:
                         "simulate.method to auto or a solve_ivp method"
                     )
                 S, dS = _propagate_exact(ode, self.t)
-                x, a = S[row], dS[ode.layout.v_I][row]
+                A = dS[ode.layout.v_I]
+                out = {n: (S[r], A[r]) for n, r in rows.items()}
             else:
                 Y = _integrate(ode, self.t, method, self.rtol, self.atol)
-                x = Y[row]
-                a = ode.derivatives(self.t, Y)[ode.layout.v_I][row] if accel else None
+                A = ode.derivatives(self.t, Y)[ode.layout.v_I] if accel else None
+                out = {n: (Y[r], None if A is None else A[r]) for n, r in rows.items()}
         except NetsimError as exc:
             raise _Failed(str(exc)) from None
         except (ValueError, ArithmeticError, RuntimeError, np.linalg.LinAlgError) as exc:
             raise _Failed(f"{type(exc).__name__}: {exc}") from None
-        if not (np.all(np.isfinite(x)) and (a is None or np.all(np.isfinite(a)))):
-            raise _Failed("the solution is not finite")
-        return x, a
+        for x, a in out.values():
+            if not (np.all(np.isfinite(x)) and (a is None or np.all(np.isfinite(a)))):
+                raise _Failed("the solution is not finite")
+        return out
+
+
+class _Target:
+    """One channel's observations in the fit's window and how its residual is scaled."""
+
+    def __init__(self, channel: Channel, keep: np.ndarray, t_all: np.ndarray) -> None:
+        data = channel.data
+        self.node, self.weight = channel.node, channel.weight
+        self.t, self.x_obs, self.a_obs = data.t[keep], data.x[keep], data.a[keep]
+        self.index = np.searchsorted(t_all, self.t)  # its samples in the simulated times
+        # each channel is scaled by its own peak, as a single-channel fit is, so a weight of
+        # 1 gives every channel the same say whatever its amplitude
+        self.scale_x = max(float(np.max(np.abs(self.x_obs))), 1e-9)
+        self.scale_a = max(float(np.max(np.abs(self.a_obs))), 1e-9)
+        self.root_w = float(np.sqrt(channel.weight))
+
+    def simulated(self, runs: dict) -> tuple[np.ndarray, np.ndarray | None]:
+        """The node's simulated crush [m] and acceleration [m/s^2] at this channel's times."""
+        x, a = runs[self.node]
+        return x[self.index], None if a is None else a[self.index]
 
 
 class _Objective:
     """Scaled residuals, their Jacobian, and the counts behind the progress display."""
 
-    def __init__(self, sim, x_obs, a_obs, target, step, progress) -> None:
-        self.sim, self.x_obs, self.a_obs, self.target = sim, x_obs, a_obs, target
-        self.scale_x = max(float(np.max(np.abs(x_obs))), 1e-9)
-        self.scale_a = max(float(np.max(np.abs(a_obs))), 1e-9)
-        self.size = len(x_obs) * (2 if target == "both" else 1)
+    def __init__(self, sim, targets: list[_Target], target, step, progress) -> None:
+        self.sim, self.targets, self.target = sim, targets, target
+        per = 2 if target == "both" else 1
+        self.size = per * sum(len(tg.t) for tg in targets)
         self.step, self.progress = step, progress
         self.evaluations = self.iterations = 0
         self.last_failure = ""
@@ -423,18 +522,22 @@ class _Objective:
         self._last: tuple[bytes, np.ndarray, bool] | None = None
 
     def evaluate(self, theta: np.ndarray) -> tuple[np.ndarray, bool]:
-        """(residual, ok) at log-parameters ``theta``; a failed run gives the penalty."""
+        """(residual, ok) at log-parameters ``theta``; a failed run gives the penalty.
+
+        The channels' scaled residuals are stacked, each times the root of its weight."""
         key = np.asarray(theta, dtype=float).tobytes()
         if self._last is not None and self._last[0] == key:
             return self._last[1], self._last[2]
         self.evaluations += 1
         try:
-            x, a = self.sim.run(np.exp(theta), accel=self.target != "x")
+            runs = self.sim.run(np.exp(theta), accel=self.target != "x")
             parts = []
-            if self.target in ("x", "both"):
-                parts.append((x - self.x_obs) / self.scale_x)
-            if self.target in ("a", "both"):
-                parts.append((a - self.a_obs) / self.scale_a)
+            for tg in self.targets:
+                x, a = tg.simulated(runs)
+                if self.target in ("x", "both"):
+                    parts.append(tg.root_w * (x - tg.x_obs) / tg.scale_x)
+                if self.target in ("a", "both"):
+                    parts.append(tg.root_w * (a - tg.a_obs) / tg.scale_a)
             r, ok = np.concatenate(parts), True
         except _Failed as exc:
             self.last_failure = str(exc)
@@ -504,7 +607,7 @@ def _covariance(J: np.ndarray, floor: float) -> np.ndarray:
 @one_blas_thread
 def fit(
     model: Model,
-    data: Analysis,
+    data: Analysis | Sequence[Channel],
     params: list[str] | None = None,
     target: str = "x",
     node: str | None = None,
@@ -519,13 +622,18 @@ def fit(
 ) -> FitResult:
     """Fit ``params`` of ``model`` to the processed pulse ``data``; see the module docstring.
 
+    ``data`` is one processed pulse, fitted at ``node`` (default: the heaviest mass) and
+    recorded with ``source`` (data file, channel, filter) in the fitted model's ``fitted``
+    mapping; or a sequence of :class:`Channel`, several channels of one test fitted at once,
+    each at its own node with its weight and source (``node`` and ``source`` are then theirs).
+    Their impact speeds must agree to V0_TOLERANCE; the model is held at the first one's.
     ``mass`` [kg], when given (the test's mass), rescales the model's masses to that total.
     ``window`` [s] ends the fit's window (default: the test's separation, else twice the time
-    of maximum crush).  ``max_nfev`` bounds the optimizer's residual evaluations (default
+    of maximum crush; with several channels the latest of theirs, since the model's one run
+    covers them all).  ``max_nfev`` bounds the optimizer's residual evaluations (default
     100 per parameter; each iteration adds one per parameter for its Jacobian).  ``rtol``,
     ``atol`` are the integrations' tolerances (default FIT_RTOL, FIT_ATOL; the exact
-    propagation of a linear network needs none).  ``source`` (data file, channel, filter) is
-    recorded in the fitted model's ``fitted`` mapping.  ``progress(evaluations, iterations,
+    propagation of a linear network needs none).  ``progress(evaluations, iterations,
     best_cost)`` is called after every evaluation.
 
     Raises NetsimError for bad requests and FitError when the fit has no meaningful result.
@@ -541,6 +649,15 @@ def fit(
     for label, tol in (("--rtol", rtol), ("--atol", atol)):
         if not (np.isfinite(tol) and tol > 0):
             raise NetsimError(f"{label} must be a positive number, got {tol}")
+    if isinstance(data, list | tuple):
+        if node is not None or source is not None:
+            raise NetsimError("fitting several channels: give each Channel its node and source")
+        if not data:
+            raise NetsimError("nothing to fit to: give at least one channel (--data)")
+        channels = list(data)
+    else:
+        channels = [Channel(data, node, 1.0, source)]
+    several = len(channels) > 1
     params = list(params or default_params(model))
     if not params:
         raise NetsimError("nothing to fit: give --params NAME,NAME")
@@ -552,35 +669,40 @@ def fit(
     masses = [n for n, nd in net.nodes.items() if nd.mass > 0]
     if not masses:
         raise NetsimError("the model has no mass to compare with the test")
-    node = node or max(masses, key=lambda n: net.nodes[n].mass)
-    if node not in masses:
-        raise NetsimError(
-            f"--node '{node}' is not a mass of the model (masses: {', '.join(masses)})"
-        )
-    _refuse_held(model, params, data.v0, mass)
+    heaviest = max(masses, key=lambda n: net.nodes[n].mass)
+    channels = [
+        replace(ch, node=check_node(model, ch.node) if ch.node else heaviest) for ch in channels
+    ]
+    for ch in channels:
+        if not (np.isfinite(ch.weight) and ch.weight > 0):
+            raise NetsimError(f"--weight must be a positive number, got {ch.weight:g}", ch.label)
+    v0 = _common_v0(channels)
+    _refuse_held(model, params, v0, mass)
     initial = {p: current_value(model, p) for p in params}
     for p, val in initial.items():
         if not val > 0:
             raise NetsimError(f"cannot fit '{p}': its starting value {val:g} must be > 0")
-    after = data.t >= 0
-    if not np.any(data.v[after] <= 0):
+    for ch in channels:
+        d = ch.data
+        if not np.any(d.v[d.t >= 0] <= 0):
+            raise FitError(
+                (f"{ch.label}: " if several and ch.label else "")
+                + f"the record ends at {d.t[-1] * 1e3:.1f} ms with the vehicle still moving at "
+                f"{d.v[-1]:.3g} m/s: it does not reach the maximum crush, so the fit would not "
+                "be determined; use a record through the rebound"
+            )
+    t_end = window or max(_contact_end(ch.data) for ch in channels)
+    t_end = min(t_end, max(float(ch.data.t[-1]) for ch in channels))
+    keeps = [(ch.data.t >= 0) & (ch.data.t <= t_end) for ch in channels]
+    t_all = np.unique(np.concatenate([ch.data.t[k] for ch, k in zip(channels, keeps)]))
+    targets = [_Target(ch, k, t_all) for ch, k in zip(channels, keeps)]
+    n_obs = sum(len(tg.t) for tg in targets)
+    if n_obs <= len(params):
         raise FitError(
-            f"the record ends at {data.t[-1] * 1e3:.1f} ms with the vehicle still moving at "
-            f"{data.v[-1]:.3g} m/s: it does not reach the maximum crush, so the fit would not "
-            "be determined; use a record through the rebound"
-        )
-    t_end = window or (
-        data.t_separation if np.isfinite(data.t_separation) else 2 * data.t_max_crush
-    )
-    t_end = min(t_end, float(data.t[-1]))
-    keep = after & (data.t <= t_end)
-    t_obs, x_obs, a_obs = data.t[keep], data.x[keep], data.a[keep]
-    if len(t_obs) <= len(params):
-        raise FitError(
-            f"the window 0-{t_end * 1e3:.3g} ms holds {len(t_obs)} samples, too few for "
+            f"the window 0-{t_end * 1e3:.3g} ms holds {n_obs} samples, too few for "
             f"{len(params)} parameters"
         )
-    held = _held(model, masses, data.v0, mass)
+    held = _held(model, masses, v0, mass)
     names = [_write_name(model, p) for p in params]
     method = model.spec.simulate.method
     if method not in METHODS:
@@ -588,7 +710,8 @@ def fit(
             f"unknown method '{method}' (choose from {', '.join(METHODS)})",
             model.where("simulate", "method"),
         )
-    sim = _Simulator(model, held, names, node, t_obs, method, rtol, atol)
+    nodes = list(dict.fromkeys(ch.node for ch in channels))
+    sim = _Simulator(model, held, names, nodes, t_all, method, rtol, atol)
     theta0 = np.log([initial[p] for p in params])
     # the first run decides the method, hence the noise of one evaluation and the steps
     try:
@@ -596,9 +719,7 @@ def fit(
     except _Failed as exc:
         raise NetsimError(f"the model cannot be simulated at its starting values: {exc}") from None
     noise = EXACT_NOISE if sim.method == "exact" else rtol
-    obj = _Objective(
-        sim, x_obs, a_obs, target, float(np.clip(np.sqrt(noise), 1e-7, 1e-2)), progress
-    )
+    obj = _Objective(sim, targets, target, float(np.clip(np.sqrt(noise), 1e-7, 1e-2)), progress)
     lo, hi = theta0 - SPAN, theta0 + SPAN
     sol = least_squares(
         obj.residual,
@@ -680,17 +801,38 @@ def fit(
         warnings.append(
             f"the fit stopped at --max-nfev {max_nfev} before converging; raise --max-nfev"
         )
-    x_fit, a_fit = sim.run(np.exp(theta), accel=True)
-    rms_crush = float(np.sqrt(np.mean((x_fit - x_obs) ** 2)))
-    rms_accel = float(np.sqrt(np.mean((a_fit - a_obs) ** 2)))
+    runs = sim.run(np.exp(theta), accel=True)
+    dx, da, fits = [], [], []
+    for ch, tg in zip(channels, targets):
+        x_fit, a_fit = tg.simulated(runs)
+        dx.append(x_fit - tg.x_obs)
+        da.append(a_fit - tg.a_obs)
+        fits.append(
+            ChannelFit(
+                node=ch.node,
+                weight=ch.weight,
+                source=dict(ch.source or {}),
+                v0=float(ch.data.v0),
+                samples=len(tg.t),
+                rms_crush=float(np.sqrt(np.mean(dx[-1] ** 2))),
+                rms_accel=float(np.sqrt(np.mean(da[-1] ** 2))),
+            )
+        )
+    # over every sample of every channel, unweighted (one channel: that channel's)
+    rms_crush = float(np.sqrt(np.mean(np.concatenate(dx) ** 2)))
+    rms_accel = float(np.sqrt(np.mean(np.concatenate(da) ** 2)))
     fitted = model.with_overrides(sim.assignments(np.exp(theta)))
+    where: dict = (
+        {"channels": [f.record() for f in fits]}
+        if several
+        else {**fits[0].source, "target": target, "node": fits[0].node}
+    )
     record = {
         "model": model.source,
-        **(source or {}),
+        **where,
         "target": target,
-        "node": node,
         "window_s": [0.0, float(t_end)],
-        "v0_m_s": float(data.v0),
+        "v0_m_s": float(v0),
         "mass_kg": float(mass) if mass else None,
         "params": {
             p: {"value": values[p], "stderr": stderr[p], "start": initial[p]} for p in params
@@ -700,11 +842,11 @@ def fit(
         "warnings": warnings,
     }
     spec = fitted.to_dict()
-    spec["description"] = _description(model, values, stderr, data, mass, source, t_end)
+    spec["description"] = _description(model, values, stderr, fits, v0, mass, t_end)
     spec["fitted"] = {k: v for k, v in record.items() if v is not None}
     return FitResult(
         model=from_dict(spec, fitted.source, None),
-        node=node,
+        node=channels[0].node,
         target=target,
         values=values,
         stderr=stderr,
@@ -722,15 +864,67 @@ def fit(
         method=sim.method,
         rtol=rtol,
         atol=atol,
+        channels=fits,
     )
 
 
-def _description(model, values, stderr, data, mass, source, t_end) -> str:
+def _contact_end(data: Analysis) -> float:
+    """The default end of a channel's window [s]: its separation, else twice its t_m."""
+    return data.t_separation if np.isfinite(data.t_separation) else 2 * data.t_max_crush
+
+
+def check_node(model: Model, node: str, where: str | None = None) -> str:
+    """``node`` if it is a mass node of ``model``, else a NetsimError that names the masses
+    and the closest node name (``where``: the option, default ``--node NODE``)."""
+    net = model.network()
+    masses = [n for n, nd in net.nodes.items() if nd.mass > 0]
+    if node in masses:
+        return node
+    where = where or f"--node {node}"
+    have = f"its masses: {', '.join(masses)}"
+    if node in net.nodes:
+        raise NetsimError(
+            f"node '{node}' of {model.source} has no mass, so it carries no accelerometer "
+            f"(choose one of {have[4:]})",
+            where,
+        )
+    close = difflib.get_close_matches(node, list(net.nodes), n=1)
+    hint = f"did you mean '{close[0]}'? " if close else ""
+    raise NetsimError(f"{model.source} has no node '{node}' ({hint}{have})", where)
+
+
+def _common_v0(channels: list[Channel]) -> float:
+    """The impact speed [m/s] every channel shares (the first one's), or a NetsimError naming
+    two that differ by more than V0_TOLERANCE."""
+    first = channels[0]
+    for ch in channels[1:]:
+        a, b = first.data.v0, ch.data.v0
+        if abs(a - b) > V0_TOLERANCE * max(a, b):
+            raise NetsimError(
+                f"its V0 {b:.6g} m/s ({ch.data.v0_source or 'estimated'}) differs from "
+                f"V0 {a:.6g} m/s ({first.data.v0_source or 'estimated'}) of "
+                f"{first.label or 'the first channel'} by {abs(a - b) / max(a, b):.2%}, more "
+                f"than {V0_TOLERANCE:.1%}: the channels of one test share one impact speed "
+                "(check the files are of one test, or give --v0 to hold both at one speed)",
+                ch.label or None,
+            )
+    return float(first.data.v0)
+
+
+def _description(model, values, stderr, fits, v0, mass, t_end) -> str:
     what = ", ".join(f"{p} = {v:.6g} +- {stderr[p]:.3g}" for p, v in values.items())
-    src = (source or {}).get("data", "a crash pulse")
+    if len(fits) > 1:
+        each = [
+            " ".join(filter(None, (f.source.get("data"), f.source.get("channel"))))
+            + f" at node {f.node} (weight {f.weight:g})"
+            for f in fits
+        ]
+        src = f"{len(fits)} channels at once: " + "; ".join(each) + ","
+    else:
+        src = fits[0].source.get("data", "a crash pulse")
     test = f"{mass:.6g} kg at " if mass else ""
     return (
         f"{model.spec.name} ({model.source}) fitted by netsim fit to {src} over 0-"
-        f"{t_end * 1e3:.1f} ms: {what} (SI); test {test}V0 = {data.v0:.6g} m/s. "
+        f"{t_end * 1e3:.1f} ms: {what} (SI); test {test}V0 = {v0:.6g} m/s. "
         "See 'fitted' for the data, filter and errors."
     )
