@@ -345,20 +345,50 @@ def _cfc_class(text: str) -> int:
     return cfc
 
 
-def add_data_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--time-col", help="CSV: name of the time column (default: first)")
-    p.add_argument("--accel-col", help="CSV: name of the acceleration column (default: second)")
+# fit's options that belong to one --data file (each file's own reading of its channel, its
+# node and weight); the filter, the standard and --v0 apply to every file
+PER_FILE = (
+    "time_col",
+    "accel_col",
+    "accel_unit",
+    "time_unit",
+    "curve",
+    "channel",
+    "node",
+    "weight",
+)
+
+
+class _InOrder(argparse.Action):
+    """Stores an option as argparse does and records it in command-line order in
+    ``namespace.in_order``, so that an option can be told which ``--data`` it follows."""
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        setattr(namespace, self.dest, values)
+        namespace.in_order = [*(getattr(namespace, "in_order", None) or []), (self.dest, values)]
+
+
+def add_data_options(p: argparse.ArgumentParser, per_file: bool = False) -> None:
+    """The options that read and filter a pulse; ``per_file``: fit's, whose PER_FILE options
+    are also recorded in order (:func:`_data_files`)."""
+    each = {"action": _InOrder} if per_file else {}
+    p.add_argument("--time-col", help="CSV: name of the time column (default: first)", **each)
+    p.add_argument(
+        "--accel-col", help="CSV: name of the acceleration column (default: second)", **each
+    )
     p.add_argument(
         "--accel-unit",
         help="CSV: g or m/s2 (default: the column name's unit, e.g. 'a [m/s2]', else g)",
+        **each,
     )
     p.add_argument(
         "--time-unit",
         choices=["s", "ms"],
         help="CSV: time unit (default: the column name's, e.g. 't [ms]' or 'time_ms', else s)",
+        **each,
     )
-    p.add_argument("--curve", type=int, help="EV5: curve number")
-    p.add_argument("--channel", help="ISO-MME: channel number or code")
+    p.add_argument("--curve", type=int, help="EV5: curve number", **each)
+    p.add_argument("--channel", help="ISO-MME: channel number or code", **each)
     p.add_argument(
         "--v0",
         help="impact speed, e.g. 9.86 or '35 km/h' (default: from the file, "
@@ -634,6 +664,8 @@ def _data_source(args: argparse.Namespace, pulse) -> dict:
 
 
 def _run_fit(model, data, params, args, pulse, mass, target: str = "x", node=None):
+    """Fit ``model`` to one pulse (``pulse`` its file), or to several channels when ``data``
+    is a list of netsim.fit.Channel (``pulse`` and ``node`` then None)."""
     from netsim.fit import fit
 
     update, close = _fit_progress(model.spec.name)
@@ -645,7 +677,7 @@ def _run_fit(model, data, params, args, pulse, mass, target: str = "x", node=Non
             target,
             node,
             mass=mass,
-            source=_data_source(args, pulse),
+            source=None if pulse is None else _data_source(args, pulse),
             progress=update,
             **_fit_options(args),
         )
@@ -653,48 +685,175 @@ def _run_fit(model, data, params, args, pulse, mass, target: str = "x", node=Non
         close()
 
 
+FIT_HELP = """Fit a model's parameters to a crash pulse: the crush (or acceleration) of a node of
+the model matches the test's, with V0 held at the test's and the masses scaled to its mass.
+
+Several channels at once: repeat --data, each followed by its own options, e.g.
+  netsim fit two-mass.yaml --cfc 60 --data v10146.EV5 --curve 93 --node aft \\
+                                    --data v10146.EV5 --curve 95 --node fore --weight 2
+--curve, --channel, --time-col, --accel-col, --time-unit, --accel-unit, --node and --weight
+given after a --data apply to that file; given before the first --data, to every file that
+does not give its own.  Each --data needs its own --node.  --cfc, --butter, --standard, --v0
+and --mass apply to every file.  The residual stacks the channels' (each scaled by its own
+peak, as a single channel's is) times the root of their weights; one window covers them all
+(the latest channel's separation), and their V0 must agree."""
+
+
+def _weight(text: str) -> float:
+    """``--weight W``: a positive finite number."""
+    try:
+        w = float(text)
+    except ValueError:
+        w = math.nan
+    if not (math.isfinite(w) and w > 0):
+        raise argparse.ArgumentTypeError(f"'{text}': give a positive number, e.g. 1 or 0.5")
+    return w
+
+
+def _data_files(args: argparse.Namespace) -> list[argparse.Namespace]:
+    """One namespace per --data of fit, each with its own PER_FILE options: those following
+    it, else those given before the first --data (defaults for every file).  With several
+    files each needs exactly one --node of its own."""
+    defaults: dict = {}
+    files: list[dict] = []
+    nodes: list[int] = []  # --node options after each --data
+    for dest, value in args.in_order:
+        if dest == "data":
+            files.append({"data": value})
+            nodes.append(0)
+            continue
+        (files[-1] if files else defaults)[dest] = value
+        if dest == "node" and files:
+            nodes[-1] += 1
+    base = {**vars(args), **{k: None for k in PER_FILE}, "weight": 1.0}
+    out = [argparse.Namespace(**{**base, **defaults, **f}) for f in files]
+    if len(files) > 1:
+        example = "e.g. --data A --node aft --data B --node fore"
+        if "node" in defaults:
+            raise NetsimError(
+                "it comes before the first --data: with several --data files give one --node "
+                f"after each ({example})",
+                f"--node {defaults['node']}",
+            )
+        if sum(nodes) != len(files):
+            raise NetsimError(
+                f"{len(files)} --data files but {sum(nodes)} --node option"
+                f"{'' if sum(nodes) == 1 else 's'}: give one --node after each --data (the "
+                f"model's node whose motion that file measured; {example})",
+                "--node",
+            )
+        for ns, count in zip(out, nodes):
+            if count != 1:
+                raise NetsimError(
+                    f"{count} --node options follow it: give exactly one after each --data",
+                    _data_label(ns),
+                )
+    return out
+
+
+def _data_label(args: argparse.Namespace) -> str:
+    """How messages name one --data file: the file and the options that pick its channel."""
+    label = f"--data {args.data}"
+    if args.curve is not None:
+        label += f" --curve {args.curve}"
+    if args.channel is not None:
+        label += f" --channel {args.channel}"
+    return label
+
+
+def _common_mass(files: list[argparse.Namespace], pulses: list) -> float | None:
+    """The test mass [kg] of fit's data files: --mass, else their headers' (which must agree,
+    as their V0 must), else None (also with --model-mass)."""
+    from netsim.fit import V0_TOLERANCE
+
+    if files[0].mass is not None or files[0].model_mass:
+        return _test_mass(files[0], pulses[0])
+    known = [(ns, p.mass) for ns, p in zip(files, pulses) if p.mass]
+    for ns, m in known[1:]:
+        first, m0 = known[0]
+        if abs(m - m0) > V0_TOLERANCE * max(m, m0):
+            raise NetsimError(
+                f"its header's test mass {m:.6g} kg differs from {m0:.6g} kg of "
+                f"{_data_label(first)}: the channels of one test share one mass (check the "
+                "files are of one test, or give --mass)",
+                _data_label(ns),
+            )
+    return known[0][1] if known else None
+
+
 def cmd_fit(args: argparse.Namespace) -> int:
     from netsim import spec
-    from netsim.fit import FitError
+    from netsim.fit import Channel, FitError
 
     out = args.out or f"{Path(args.model).stem}-fitted.yaml"
     _check_output(out, args.force)
+    files = _data_files(args)
+    for ns in files:
+        _check_not_input(out, ns.data, "--out")
     model = spec.load(args.model)
-    pulse, data = load_analysis(args)
+    if len(files) > 1:
+        from netsim.fit import check_node
+
+        for ns in files:  # a misnamed node is refused before any file is read
+            check_node(model, ns.node)
+    loaded = [load_analysis(ns) for ns in files]
+    pulses = [p for p, _ in loaded]
     params = [p.strip() for p in args.params.split(",")] if args.params else None
-    mass = _test_mass(args, pulse)
+    mass = _common_mass(files, pulses)
+    if len(files) == 1:
+        (pulse, data), ns = loaded[0], files[0]
+        todo, node = data, ns.node
+    else:
+        pulse, data, node = None, None, None
+        todo = [
+            Channel(d, ns.node, ns.weight, _data_source(ns, p), _data_label(ns))
+            for ns, (p, d) in zip(files, loaded)
+        ]
     try:
-        result = _run_fit(model, data, params, args, pulse, mass, args.target, args.node)
+        result = _run_fit(model, todo, params, args, pulse, mass, args.target, node)
     except FitError as exc:  # the fit ran but means nothing: a failure, not a usage error
         print(f"netsim: error: {exc}", file=sys.stderr)
         return 1
+    v0 = loaded[0][1].v0  # the model is held at the first channel's
     _write_atomic(out, lambda p: Path(p).write_text(result.model.to_yaml(out)))
     if args.json:
-        print(json.dumps({**result.as_dict(), "v0": data.v0, "out": out}, indent=2))
+        print(json.dumps({**result.as_dict(), "v0": v0, "out": out}, indent=2))
         for w in result.warnings:
             print(f"netsim: warning: {w}", file=sys.stderr)
+        return 0
+    held = f"V0 {v0:.4g} m/s held" + (f", mass {mass:.6g} kg" if mass else "")
+    window = f"window 0-{result.window[1] * 1e3:.1f} ms"
+    if len(files) == 1:
+        print(
+            f"{model.spec.name} fitted to {files[0].data} (target {args.target}, node "
+            f"{result.node}, {held}, {window})"
+        )
     else:
-        held = f"V0 {data.v0:.4g} m/s held" + (f", mass {mass:.6g} kg" if mass else "")
         print(
-            f"{model.spec.name} fitted to {args.data} (target {args.target}, node "
-            f"{result.node}, {held}, window 0-{result.window[1] * 1e3:.1f} ms)"
+            f"{model.spec.name} fitted to {len(files)} channels at once (target "
+            f"{args.target}, {held}, {window})"
         )
-        for name, value in result.values.items():
-            err = result.stderr[name]
-            flag = "" if result.identifiable[name] else "  (not identifiable)"
-            flag += "  (at bound)" if result.at_bound[name] else ""
+        for ns, ch in zip(files, result.channels):
             print(
-                f"  {name:<28}{value:>14.6g} +- {err:<10.3g} (start {result.initial[name]:.6g})"
-                + flag
+                f"  {_data_label(ns)} at node {ch.node} (weight {ch.weight:g}): rms crush "
+                f"error {ch.rms_crush * 1e3:.2f} mm, rms acceleration error "
+                f"{ch.rms_accel / 9.80665:.2f} g"
             )
+    for name, value in result.values.items():
+        err = result.stderr[name]
+        flag = "" if result.identifiable[name] else "  (not identifiable)"
+        flag += "  (at bound)" if result.at_bound[name] else ""
         print(
-            f"  rms crush error {result.rms_crush * 1e3:.2f} mm, rms acceleration error "
-            f"{result.rms_accel / 9.80665:.2f} g; {result.evaluations} runs, "
-            f"{result.iterations} iterations ({result.method})"
+            f"  {name:<28}{value:>14.6g} +- {err:<10.3g} (start {result.initial[name]:.6g})" + flag
         )
-        for w in result.warnings:
-            print(f"warning: {w}")
-        print(f"wrote {out}")
+    print(
+        f"  rms crush error {result.rms_crush * 1e3:.2f} mm, rms acceleration error "
+        f"{result.rms_accel / 9.80665:.2f} g; {result.evaluations} runs, "
+        f"{result.iterations} iterations ({result.method})"
+    )
+    for w in result.warnings:
+        print(f"warning: {w}")
+    print(f"wrote {out}")
     return 0
 
 
@@ -717,25 +876,25 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from netsim.solve import simulate
 
     _check_output(args.plot, args.force)
+    models = [spec.load(path) for path in args.models]
+    nodes = _compared_nodes(models, args.node)  # a misnamed --node before any work
     pulse, data = load_analysis(args)
     t_end = data.t_separation if np.isfinite(data.t_separation) else 2 * data.t_max_crush
     mass = _test_mass(args, pulse)
-    rows, curves, failed, warned = [], [], [], []
-    for path in args.models:
-        model = spec.load(path)
-        if args.no_fit:
+    rows, curves, failed, warned, kept = [], [], [], [], []
+    for model, node in zip(models, nodes):
+        if args.no_fit or (args.keep_fitted and model.spec.fitted):
             net = model.network()
-            node = max(
-                (n for n in net.nodes if net.nodes[n].mass > 0), key=lambda n: net.nodes[n].mass
-            )
-            fitted = {}
+            record = (model.spec.fitted or {}).get("params", {})
+            fitted = {k: v["value"] for k, v in record.items() if isinstance(v, dict)}
+            kept += [model.spec.name] if not args.no_fit else []
         else:
             try:
-                fr = _run_fit(model, data, None, args, pulse, mass)
+                fr = _run_fit(model, data, None, args, pulse, mass, node=node)
             except FitError as exc:  # one model's fit failing leaves the others' ranking
                 failed.append({"model": model.spec.name, "error": str(exc)})
                 continue
-            net, node, fitted = fr.model.network(), fr.node, fr.values
+            net, fitted = fr.model.network(), fr.values
             warned += [f"{model.spec.name}: {w}" for w in fr.warnings]
         settings = model.run_settings()
         ode = reduce(assemble(net))
@@ -750,6 +909,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
             atol=settings["atol"],
         )
         rows.append(compare_one(model.spec.name, res, node, data, t_end, fitted))
+        rows[-1].as_fitted = model.spec.name in kept
         curves.append((model.spec.name, res, node))
     order = sorted(range(len(rows)), key=lambda i: -rows[i].score)
     if args.json:
@@ -767,10 +927,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
             )
         )
     else:
+        picked = "" if args.curve is None and args.channel is None else f" {pulse.channel}"
         print(
-            f"{args.data}: C = {data.max_crush:.4f} m at {data.t_max_crush * 1e3:.1f} ms, "
-            f"rebound {data.rebound_velocity:.3f} m/s; contact 0-{t_end * 1e3:.1f} ms"
+            f"{args.data}{picked}: C = {data.max_crush:.4f} m at {data.t_max_crush * 1e3:.1f} "
+            f"ms, rebound {data.rebound_velocity:.3f} m/s; contact 0-{t_end * 1e3:.1f} ms"
             + ("" if args.no_fit else ", each model fitted to the crush")
+            + (f" (as netsim fit wrote them: {', '.join(kept)})" if kept else "")
+            + (f"; node {args.node} (a single-mass model: its mass)" if args.node else "")
         )
         head = (
             f"{'rank':<5}{'model':<22}{'score':>7}{'ISO x':>7}{'ISO a':>7}{'dC [mm]':>9}"
@@ -800,6 +963,29 @@ def cmd_compare(args: argparse.Namespace) -> int:
         _write_atomic(args.plot, lambda p: plot_comparison(data, curves, t_end, p))
         print(f"wrote {args.plot}", file=sys.stderr if args.json else sys.stdout)
     return 1 if failed else 0
+
+
+def _compared_nodes(models: list, node: str | None) -> list[str]:
+    """The node compared of each model: a single-mass model's mass, else ``node`` (--node;
+    refused if a model with several masses lacks it, or if no model has it), else the
+    heaviest mass."""
+    from netsim.fit import check_node
+
+    out = []
+    for model in models:
+        net = model.network()
+        masses = [n for n, nd in net.nodes.items() if nd.mass > 0]
+        if not masses:
+            raise NetsimError("the model has no mass to compare with the test", model.source)
+        if len(masses) == 1:
+            out.append(masses[0])
+        elif node:
+            out.append(check_node(model, node))
+        else:
+            out.append(max(masses, key=lambda n: net.nodes[n].mass))
+    if node and node not in out:  # every model has one mass, none of them this one
+        check_node(models[0], node)
+    return out
 
 
 def add_fit_options(p: argparse.ArgumentParser) -> None:
@@ -901,10 +1087,20 @@ def build_parser() -> argparse.ArgumentParser:
     cc.add_argument("--force", action="store_true", help="overwrite existing output files")
     cc.set_defaults(func=cmd_crush_curve)
 
-    fi = sub.add_parser("fit", help="fit a model's parameters to a crash pulse")
+    fi = sub.add_parser(
+        "fit",
+        help="fit a model's parameters to a crash pulse, or to several channels at once",
+        description=FIT_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     fi.add_argument("model")
-    fi.add_argument("--data", required=True, dest="data", help="pulse file (as for pulse)")
-    add_data_options(fi)
+    fi.add_argument(
+        "--data",
+        required=True,
+        action=_InOrder,
+        help="pulse file (as for pulse); repeat it to fit several channels at once",
+    )
+    add_data_options(fi, per_file=True)
     fi.add_argument(
         "--params",
         help="comma-separated parameter names or key paths (default: the model's named parameters)",
@@ -915,7 +1111,19 @@ def build_parser() -> argparse.ArgumentParser:
         choices=["x", "a", "both"],
         help="match the crush (x), the acceleration (a) or both",
     )
-    fi.add_argument("--node", help="the model's node that carries the accelerometer")
+    fi.add_argument(
+        "--node",
+        action=_InOrder,
+        help="the model's node that carries the accelerometer (default: the heaviest mass; "
+        "with several --data, one after each)",
+    )
+    fi.add_argument(
+        "--weight",
+        type=_weight,
+        default=1.0,
+        action=_InOrder,
+        help="weight of this --data file's residual in a fit to several (default 1)",
+    )
     fi.add_argument("--out", help="fitted model file (default: MODEL-fitted.yaml here)")
     fi.add_argument("--mass", help="test mass (default: the file header's; models are rescaled)")
     fi.add_argument("--model-mass", action="store_true", help="keep the model's own masses")
@@ -929,6 +1137,17 @@ def build_parser() -> argparse.ArgumentParser:
     co.add_argument("models", nargs="+", metavar="MODEL.yaml")
     add_data_options(co)
     co.add_argument("--no-fit", action="store_true", help="compare the models as they are")
+    co.add_argument(
+        "--keep-fitted",
+        action="store_true",
+        help="compare a model file that netsim fit wrote (it has a 'fitted' record) as it is, "
+        "fit the others",
+    )
+    co.add_argument(
+        "--node",
+        help="the node compared in a model with several masses (e.g. the compartment or the "
+        "fore-frame); a single-mass model is compared at its mass (default: the heaviest mass)",
+    )
     co.add_argument("--mass", help="test mass (default: the file header's; models are rescaled)")
     co.add_argument("--model-mass", action="store_true", help="keep the models' own masses")
     add_fit_options(co)

@@ -128,6 +128,8 @@ class Comparison:
     rating_crush: Rating
     rating_accel: Rating
     fitted: dict[str, float]
+    node: str = ""  # the model's node compared
+    as_fitted: bool = False  # compared as the file netsim fit wrote, not fitted again
 
     @property
     def score(self) -> float:
@@ -145,6 +147,8 @@ class Comparison:
             "iso18571_crush": self.rating_crush.as_dict(),
             "iso18571_accel": self.rating_accel.as_dict(),
             "fitted": self.fitted,
+            "node": self.node,
+            "as_fitted": self.as_fitted,
         }
 
 
@@ -165,4 +169,5 @@ def compare_one(name: str, res, node: str, data, t_end: float, fitted: dict[str,
         rating_crush=iso18571(t, data.x[keep], x_model),
         rating_accel=iso18571(t, data.a[keep], a_model),
         fitted=fitted,
+        node=node,
     )
