@@ -871,7 +871,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from netsim import spec
     from netsim.assemble import assemble
     from netsim.compare import compare_one
-    from netsim.fit import FitError, auto_method
+    from netsim.fit import FitError, auto_method, current_value
     from netsim.reduce import reduce
     from netsim.solve import simulate
 
@@ -883,11 +883,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
     mass = _test_mass(args, pulse)
     rows, curves, failed, warned, kept = [], [], [], [], []
     for model, node in zip(models, nodes):
-        if args.no_fit or (args.keep_fitted and model.spec.fitted):
-            net = model.network()
-            record = (model.spec.fitted or {}).get("params", {})
-            fitted = {k: v["value"] for k, v in record.items() if isinstance(v, dict)}
-            kept += [model.spec.name] if not args.no_fit else []
+        if args.no_fit:
+            net, fitted = model.network(), {}
+        elif args.keep_fitted and model.spec.fitted:
+            # the values the file holds now of the parameters its fit record names
+            names = [p for p in (model.spec.fitted.get("params") or {}) if isinstance(p, str)]
+            net, fitted = model.network(), {p: current_value(model, p) for p in names}
+            kept.append(model.spec.name)
         else:
             try:
                 fr = _run_fit(model, data, None, args, pulse, mass, node=node)
