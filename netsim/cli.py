@@ -515,7 +515,11 @@ loading [J]; energy_returned = -integral of F dx over unloading [J];
 restitution = sqrt(energy_returned / energy_absorbed); f_max: the force at maximum crush [N];
 k_unload = f_max^2 / (2 energy_returned) [N/m], the linear unloading from the top of the loading
 curve that returns the measured energy; permanent_crush = max_crush - f_max / k_unload [m].
-The CSV has the columns crush [m], force [N] and branch (loading or unloading)."""
+The CSV has the columns crush [m], force [N] and branch (loading or unloading).  A negative
+measured force on the loading branch (the structure ringing) is written as 0 N, since a
+crush-spring cannot pull: energy_clipped [J] is the area that adds to the loading table, and a
+warning gives the scale = energy_absorbed / (energy_absorbed + energy_clipped) with which a
+crush-spring reading it absorbs the measured energy."""
 
 
 def cmd_crush_curve(args: argparse.Namespace) -> int:
@@ -549,6 +553,7 @@ def cmd_crush_curve(args: argparse.Namespace) -> int:
             ("time of maximum crush", curve.t_max_crush * 1e3, "ms", ".2f", ""),
             ("force at maximum crush", curve.f_max / 1e3, "kN", ".2f", "(f_max)"),
             ("energy absorbed", curve.energy_absorbed / 1e3, "kJ", ".3f", "(loading)"),
+            ("energy clipped", curve.energy_clipped / 1e3, "kJ", ".3f", "(negative F as 0)"),
             ("energy returned", curve.energy_returned / 1e3, "kJ", ".3f", "(unloading)"),
             ("restitution", curve.restitution, "-", ".4f", ""),
             ("unloading stiffness", curve.k_unload / 1e3, "kN/m", ".1f", "(k_unload)"),

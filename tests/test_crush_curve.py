@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from netsim.cli import main
+from netsim.curves import read_curve as read_curve_file
 from netsim.errors import NetsimWarning
 from netsim.pulse import analyse, cfc_filter, read_pulse
 from netsim.pulse.crush_curve import _strictly_increasing, crush_curve
@@ -19,7 +20,7 @@ NEVER_STOPS = ROOT / "tests" / "hostile" / "data" / "never-stops.csv"
 TEST_MASS = 1719.0  # kg, test 10146 (data/README.md)
 MEASURED = [str(EV5), "--curve", "93", "--cfc", "180", "--mass", "1719"]
 KEYS = {"max_crush", "energy_absorbed", "energy_returned", "restitution", "k_unload"}
-EXTRAS = {"f_max", "permanent_crush", "t_max_crush", "t_separation"}
+EXTRAS = {"f_max", "permanent_crush", "energy_clipped", "t_max_crush", "t_separation"}
 EXTRAS |= {"mass", "v0", "v0_source", "warnings"}
 
 
@@ -137,7 +138,8 @@ def measured():
     """Test 10146 curve 93 at CFC 180: the pulse analysis and the crush curve, in the API."""
     p = read_pulse(EV5, curve=93)
     res = analyse(p.t, cfc_filter(p.a, p.dt, 180), p.v0)
-    return res, crush_curve(res.t, res.a, res.v0, TEST_MASS)
+    with pytest.warns(NetsimWarning, match="loading force is negative"):
+        return res, crush_curve(res.t, res.a, res.v0, TEST_MASS)
 
 
 def test_measured_energies_are_the_kinetic_energies(measured):
@@ -180,8 +182,12 @@ def test_csv_columns_and_a_monotone_loading_branch(argv, tmp_path, capsys):
     assert tuple(unload[0]) == tuple(load[-1])  # unloading starts at the top of loading
     assert np.all(np.diff(unload[:, 0]) < 0)  # the car moves back while it unloads
     assert abs(unload[-1, 1]) < 1e-9 * fig["f_max"]  # separation: the force is back to 0
-    assert np.trapezoid(load[:, 1], load[:, 0]) == pytest.approx(fig["energy_absorbed"], 1e-12)
+    # a crush-spring reads the loading rows: forces >= 0, the negative ones written as 0
+    assert np.all(load[:, 1] >= 0)
+    area = fig["energy_absorbed"] + fig["energy_clipped"]
+    assert np.trapezoid(load[:, 1], load[:, 0]) == pytest.approx(area, 1e-12)
     assert fig["energy_absorbed"] == pytest.approx(0.5 * fig["mass"] * fig["v0"] ** 2, rel=1e-7)
+    assert read_curve_file({"file": str(out)}).shape == (2, len(load))
 
 
 def test_json_has_the_issues_keys(tmp_path, capsys):
@@ -190,7 +196,38 @@ def test_json_has_the_issues_keys(tmp_path, capsys):
     fig = json.loads(capsys.readouterr().out)
     assert set(fig) == KEYS | EXTRAS
     assert all(isinstance(fig[k], float) for k in KEYS | EXTRAS - {"v0_source", "warnings"})
-    assert fig["warnings"] == [] and fig["mass"] == TEST_MASS
+    assert fig["mass"] == TEST_MASS
+    # at CFC 180 the loading force dips below zero near 0.33 m of crush (see below)
+    (warning,) = fig["warnings"]
+    assert warning.startswith("the measured loading force is negative (down to -149.4 kN)")
+
+
+def test_negative_loading_forces_are_written_as_zero(measured, tmp_path, capsys):
+    """Curve 93 at CFC 180: the rows of negative force (the cross-member ringing) become
+    0 N, the table gains their area, energy_clipped, and the warning gives the scale with
+    which a crush-spring reading it absorbs the measured energy."""
+    _, cc = measured
+    negative = cc.loading.force < 0
+    assert negative.sum() == 21 and cc.loading.force.min() < -1.4e5
+    lo, hi = cc.loading.crush[negative][[0, -1]]
+    assert 0.31 < lo < hi < 0.47
+    # the area of the negative part alone, by the trapezoidal rule on the measured rows
+    below = -np.trapezoid(np.minimum(cc.loading.force, 0.0), cc.loading.crush)
+    assert cc.energy_clipped == pytest.approx(below, rel=1e-9) and 2000 < below < 2500
+    crush, force = cc.table()
+    assert np.array_equal(crush, cc.loading.crush)
+    assert np.array_equal(force, np.where(negative, 0.0, cc.loading.force))
+    assert not np.any(np.signbit(force))  # no -0.0 in the CSV
+    out = tmp_path / "curve.csv"
+    assert main(["crush-curve", *MEASURED, "--out", str(out)]) == 0
+    cap = capsys.readouterr()
+    assert "energy clipped                   2.207 kJ" in cap.out
+    scale = cc.energy_absorbed / (cc.energy_absorbed + cc.energy_clipped)
+    assert "netsim: warning: the measured loading force is negative" in cap.err
+    assert f"with scale {scale:.6g}" in cap.err and f"adds {below:.4g} J" in cap.err
+    _, rows = read_curve(out)
+    assert np.array_equal(rows["loading"][:, 1], force)
+    assert np.trapezoid(force, crush) * scale == pytest.approx(cc.energy_absorbed, rel=1e-12)
 
 
 def test_printed_table_and_plot(measured, tmp_path, capsys):

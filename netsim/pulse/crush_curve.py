@@ -16,7 +16,17 @@ time zero at first contact, the car decelerates so ``a < 0`` while it is pushed 
   ``m v0^2 / 2`` minus the kinetic energy left at maximum crush, which is 0 when the car stops);
   ``energy_returned`` [J] = -integral of F dx over the unloading branch (positive: the elastic
   energy given back, ``m v_r^2 / 2`` with the rebound velocity ``v_r``); both by the trapezoidal
-  rule over the rows written, so they are the areas of the tables.
+  rule over the measured forces of the rows written, so they are the areas of the tables
+  (the loading table's after the clipping below adds ``energy_clipped`` to it).
+* **negative forces on the loading branch** (the accelerometer's structure ringing: test 10146
+  curve 93 at CFC 180 dips to -149 kN near 0.33 m of crush) are written as 0 N in the CSV,
+  since a crush-spring's loading curve cannot pull (:mod:`netsim.curves` refuses negative
+  forces) and a measured ringing is not a property of the crush zone.  ``energy_clipped`` [J]
+  >= 0 is the area that adds to the loading table (its area is ``energy_absorbed +
+  energy_clipped``), and a warning names it: a crush-spring reading the table absorbs the
+  measured energy at the maximum crush with ``scale = energy_absorbed / (energy_absorbed +
+  energy_clipped)``.  The branches in :class:`CrushCurve` and the energies keep the measured
+  forces; :meth:`CrushCurve.table` is the loading curve as written.
 * ``restitution`` [-] = sqrt(energy_returned / energy_absorbed), which is |v_r| / v0 for a rigid
   barrier.
 * ``f_max`` [N]: the loading branch's force *at maximum crush* (not its peak force), the top of
@@ -70,6 +80,7 @@ class CrushCurve:
     restitution: float
     k_unload: float
     permanent_crush: float
+    energy_clipped: float = 0.0
     warnings: list[str] = field(default_factory=list)
 
     FIGURES: ClassVar[tuple[str, ...]] = (
@@ -80,6 +91,7 @@ class CrushCurve:
         "k_unload",
         "f_max",
         "permanent_crush",
+        "energy_clipped",
         "t_max_crush",
         "t_separation",
     )
@@ -92,12 +104,18 @@ class CrushCurve:
             out[name] = value if np.isfinite(value) else None
         return out
 
+    def table(self) -> np.ndarray:
+        """The loading curve as a crush-spring reads it, (2, n): crush [m] strictly increasing,
+        force [N] with the negative measured forces at 0 (see the module docstring)."""
+        return np.vstack([self.loading.crush, _clipped(self.loading.force)])
+
     def rows(self) -> list[tuple[float, float, str]]:
-        """The CSV rows (crush [m], force [N], branch): loading, then unloading, in time order."""
-        return [
-            (float(x), float(f), name)
-            for name, b in ((LOADING, self.loading), (UNLOADING, self.unloading))
-            for x, f in zip(b.crush, b.force)
+        """The CSV rows (crush [m], force [N], branch): loading (as :meth:`table`), then
+        unloading (as measured), in time order."""
+        crush, force = self.table()
+        return [(float(x), float(f), LOADING) for x, f in zip(crush, force)] + [
+            (float(x), float(f), UNLOADING)
+            for x, f in zip(self.unloading.crush, self.unloading.force)
         ]
 
 
@@ -127,9 +145,21 @@ def from_analysis(res: Analysis, mass: float) -> CrushCurve:
     loading = Branch(loading.t[keep], loading.crush[keep], loading.force[keep])
     f_max = top[2]
     absorbed = float(np.trapezoid(loading.force, loading.crush))
+    clipped = float(np.trapezoid(_clipped(loading.force), loading.crush)) - absorbed
+    warnings: list[str] = []
+    negative = np.flatnonzero(loading.force < 0)
+    if len(negative):
+        lo, hi = loading.crush[negative[0]], loading.crush[negative[-1]]
+        scale = absorbed / (absorbed + clipped)
+        warnings.append(
+            f"the measured loading force is negative (down to {loading.force.min() / 1e3:.4g} kN)"
+            f" at {len(negative)} of its rows between {lo:.4g} m and {hi:.4g} m of crush: the "
+            f"CSV has them at 0 N (a crush-spring cannot pull), which adds {clipped:.4g} J "
+            f"(energy_clipped) to the table's area; a crush-spring reading it absorbs the "
+            f"measured energy with scale {scale:.6g}"
+        )
 
     t_sep = res.t_separation
-    warnings: list[str] = []
     if np.isfinite(t_sep) and t_sep > t_m:
         between = (t > t_m) & (t < t_sep)
         # separation's crush integrates the velocity as linear from the last sample to the
@@ -182,8 +212,14 @@ def from_analysis(res: Analysis, mass: float) -> CrushCurve:
         restitution=restitution,
         k_unload=k_unload,
         permanent_crush=permanent,
+        energy_clipped=clipped,
         warnings=[*res.warnings, *warnings],
     )
+
+
+def _clipped(force: np.ndarray) -> np.ndarray:
+    """``force`` [N] with its negative values at 0 (``+ 0.0``: no -0.0 in the outputs)."""
+    return np.maximum(force, 0.0) + 0.0
 
 
 def _branch(head: list, t: np.ndarray, x: np.ndarray, f: np.ndarray, tail: list) -> Branch:
