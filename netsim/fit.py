@@ -20,6 +20,10 @@ energy quadratures.
   elasto-plastic spring's yield switch), at which LSODA's stiff mode chatters and can stall
   for minutes in one evaluation; an explicit Runge-Kutta method steps through the switch.  The
   model file's ``simulate.method`` is used instead when it is not ``auto``.
+* A network whose elements switch modes (a contact, a crush-spring) runs the segment loop of
+  :func:`netsim.solve.simulate`, without its acceptance checks and retry (see
+  ``_Simulator._modal``): a crush-spring's ``k_unload`` and ``scale`` are fitted like any
+  other positive parameter.
 * An evaluation that fails (the network cannot be reduced, the solver fails or diverges, or it
   needs more than RHS_BUDGET right-hand sides) gets the residual PENALTY everywhere.
 
@@ -372,21 +376,8 @@ class _Simulator:
             i = ode.dae.node_names.index(self.node)
             row = int(np.flatnonzero(ode.roles.inertial == i)[0])
             if ode.dae.modal_groups:
-                # modes switch: the run loop of simulate, segment by segment
-                from netsim.solve import simulate
-
-                res = simulate(
-                    ode,
-                    float(self.t[-1]),
-                    t_eval=self.t,
-                    method=self.requested,
-                    rtol=self.rtol,
-                    atol=self.atol,
-                    max_crush_of=[],
-                )
-                self.method = res.info["method"]
-                x = res[f"{self.node}.x"]
-                a = res[f"{self.node}.a"] if accel else None
+                x, a = self._modal(ode)
+                a = a if accel else None
             elif method == "exact":
                 if not is_lti(ode):
                     raise NetsimError(
@@ -406,6 +397,25 @@ class _Simulator:
         if not (np.all(np.isfinite(x)) and (a is None or np.all(np.isfinite(a)))):
             raise _Failed("the solution is not finite")
         return x, a
+
+    def _modal(self, ode: ReducedODE) -> tuple[np.ndarray, np.ndarray]:
+        """Crush [m] and acceleration [m/s^2] of the node at the data times, for a network
+        whose elements switch modes: the run loop of :func:`netsim.solve.simulate`, segment
+        by segment (each on the exact flow when its modes are linear), without simulate's
+        acceptance checks.  Those judge a result for the user (its energy balance to 100 rtol)
+        and retry a failed one with Radau at rtol 1e-10: for a crush-spring reading a measured
+        curve of hundreds of points that retry takes minutes per evaluation, and at the fit's
+        rtol the energy balance of the curve's quadrature fails by a little (1.2e-5 against
+        1e-5 on test 10146), while the crush the fit compares is accurate to rtol."""
+        from netsim.results import Results
+        from netsim.solve import _run_segments
+
+        segments, transitions, used = _run_segments(
+            ode, float(self.t[-1]), self.t, self.requested, self.rtol, self.atol, [], (), None
+        )
+        self.method = "+".join(used)
+        res = Results.from_segments(segments, [], transitions)
+        return res[f"{self.node}.x"], res[f"{self.node}.a"]
 
 
 class _Objective:
