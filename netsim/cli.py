@@ -711,6 +711,28 @@ def _test_mass(args: argparse.Namespace, pulse) -> float | None:
 
 
 # -- compare -----------------------------------------------------------------------------------
+WINDOW_RECORD, WINDOW_CONTACT = "record", "contact"
+WINDOW_HELP = (
+    "the rated interval, from contact (t = 0) to: 'record' (default: the end of the record, "
+    "so the rebound after separation counts), 'contact' (the test's separation, else twice "
+    "its time of maximum crush: the fits' window) or a time such as '300 ms'"
+)
+
+
+def _window_option(text: str) -> str | float:
+    """``--window``: ``"record"``, ``"contact"`` or a positive time [s]."""
+    word = text.strip().lower()
+    if word in (WINDOW_RECORD, WINDOW_CONTACT):
+        return word
+    try:
+        return _positive_option(text, "s", f"--window {text}")
+    except NetsimError as exc:
+        raise NetsimError(
+            f"{exc.message} (give 'record', 'contact' or a time such as '300 ms')",
+            f"--window {text}",
+        ) from None
+
+
 def cmd_compare(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -722,8 +744,22 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from netsim.solve import simulate
 
     _check_output(args.plot, args.force)
+    until = _window_option(args.window)
     pulse, data = load_analysis(args)
-    t_end = data.t_separation if np.isfinite(data.t_separation) else 2 * data.t_max_crush
+    t_contact = data.t_separation if np.isfinite(data.t_separation) else 2 * data.t_max_crush
+    t_record = float(data.t[-1])
+    if until == WINDOW_RECORD:
+        t_end = t_record
+    elif until == WINDOW_CONTACT:
+        t_end = min(t_contact, t_record)
+    elif until > t_record:
+        raise NetsimError(
+            f"{until * 1e3:g} ms is past the end of the record ({t_record * 1e3:g} ms): give a "
+            "shorter time, or 'record'",
+            f"--window {args.window}",
+        )
+    else:
+        t_end = until
     mass = _test_mass(args, pulse)
     rows, curves, failed, warned = [], [], [], []
     for path in args.models:
@@ -764,6 +800,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
                     "data": str(args.data),
                     "v0": data.v0,
                     "window": [0.0, t_end],
+                    "contact": [0.0, t_contact],
                     "ranking": [rows[i].as_dict() for i in order],
                     "failed": failed,
                     "warnings": warned,
@@ -774,12 +811,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
     else:
         print(
             f"{args.data}: C = {data.max_crush:.4f} m at {data.t_max_crush * 1e3:.1f} ms, "
-            f"rebound {data.rebound_velocity:.3f} m/s; contact 0-{t_end * 1e3:.1f} ms"
-            + ("" if args.no_fit else ", each model fitted to the crush")
+            f"rebound {data.rebound_velocity:.3f} m/s; contact 0-{t_contact * 1e3:.1f} ms"
+            + ("" if args.no_fit else ", each model fitted to the crush over it")
+            + f"; rated 0-{t_end * 1e3:.1f} ms"
         )
         head = (
             f"{'rank':<5}{'model':<22}{'score':>7}{'ISO x':>7}{'ISO a':>7}{'dC [mm]':>9}"
-            f"{'dt_m [ms]':>10}{'rms x [mm]':>11}{'dv_r [m/s]':>11}"
+            f"{'dt_m [ms]':>10}{'rms x [mm]':>11}{'dv_r [m/s]':>11}{'dt_sep [ms]':>12}"
         )
         print(head)
         for rank, i in enumerate(order, 1):
@@ -788,7 +826,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
                 f"{rank:<5}{r.model:<22}{r.score:>7.3f}{r.rating_crush.overall:>7.3f}"
                 f"{r.rating_accel.overall:>7.3f}{r.crush_error * 1e3:>9.1f}"
                 f"{r.t_max_crush_error * 1e3:>10.1f}{r.rms_crush * 1e3:>11.1f}"
-                f"{r.rebound_error:>11.3f}"
+                f"{r.rebound_error:>11.3f}{r.t_separation_error * 1e3:>12.1f}"
             )
         for f in failed:
             print(f"-    {f['model']:<22}fit failed: {f['error']}")
@@ -802,7 +840,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if args.plot and curves:
         from netsim.plot import plot_comparison
 
-        _write_atomic(args.plot, lambda p: plot_comparison(data, curves, t_end, p))
+        _write_atomic(args.plot, lambda p: plot_comparison(data, curves, t_end, p, t_contact))
         print(f"wrote {args.plot}", file=sys.stderr if args.json else sys.stdout)
     return 1 if failed else 0
 
@@ -937,6 +975,7 @@ def build_parser() -> argparse.ArgumentParser:
     co.add_argument("--mass", help="test mass (default: the file header's; models are rescaled)")
     co.add_argument("--model-mass", action="store_true", help="keep the models' own masses")
     add_fit_options(co)
+    co.add_argument("--window", default=WINDOW_RECORD, metavar="UNTIL", help=WINDOW_HELP)
     co.add_argument("--plot", help="overlay figure of crush and acceleration (paper's Fig. 18)")
     co.add_argument("--json", action="store_true")
     co.add_argument("--force", action="store_true")

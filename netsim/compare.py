@@ -1,7 +1,10 @@
 """Objective comparison of models with a test: the paper's section 8 made quantitative.
 
-For each model: its crush C and time t_m against the test's, the RMS crush error over the
-contact, the rebound velocity error, and the ISO/TS 18571 rating of crush and acceleration.
+For each model: its crush C and time t_m against the test's, the RMS crush error, the rebound
+velocity error, and the ISO/TS 18571 rating of crush and acceleration, the RMS error and the
+ratings over the rated interval [0, t_end] (``netsim compare --window``: by default the whole
+record, so that a model that stays attached to the barrier after the test's separation, or
+rebounds at the wrong speed, is rated on it).
 
 ISO/TS 18571 (2014) rates a curve C against a reference T on [0, t_end] with four scores in
 [0, 1], combined as R = 0.4 Z + 0.2 E_P + 0.2 E_M + 0.2 E_S:
@@ -51,15 +54,20 @@ def _dtw(x: np.ndarray, y: np.ndarray, band: int) -> tuple[np.ndarray, np.ndarra
     n, m = len(x), len(y)
     D = np.full((n + 1, m + 1), np.inf)
     D[0, 0] = 0.0
-    for i in range(1, n + 1):
-        lo, hi = max(1, i - band), min(m, i + band)
-        cost = (x[i - 1] - y[lo - 1 : hi]) ** 2
-        best = np.minimum(D[i - 1, lo - 1 : hi], D[i - 1, lo : hi + 1]) + cost
-        row = D[i]
-        for j in range(lo, hi + 1):  # the left neighbour makes each row sequential
-            left = row[j - 1] + cost[j - lo]
-            b = best[j - lo]
-            row[j] = b if b < left else left
+    flat, w = D.ravel(), m + 1
+    # D[i, j] = cost + min(D[i-1, j-1], D[i-1, j], D[i, j-1]): the cells of one anti-diagonal
+    # i + j = s depend only on earlier ones, so each is one vector operation (a row at a time
+    # is sequential in j, and took 0.6 s for a 300 ms record at 10 kHz)
+    for s in range(2, n + m + 1):
+        lo = max(1, s - m, -((band - s) // 2))  # -((band - s) // 2) = ceil((s - band) / 2)
+        hi = min(n, s - 1, (s + band) // 2)
+        if lo > hi:
+            continue
+        i = np.arange(lo, hi + 1)
+        cell = i * w + (s - i)
+        cost = (x[i - 1] - y[s - i - 1]) ** 2
+        best = np.minimum(np.minimum(flat[cell - w - 1], flat[cell - w]), flat[cell - 1])
+        flat[cell] = best + cost
     i, j, path = n, m, []
     while i > 0 and j > 0:
         path.append((i - 1, j - 1))
@@ -118,13 +126,17 @@ def iso18571(t: np.ndarray, ref: np.ndarray, cmp: np.ndarray) -> Rating:
 
 @dataclass
 class Comparison:
-    """One model against the test (errors are model minus test, SI)."""
+    """One model against the test (errors are model minus test, SI).  The model's rebound
+    velocity and separation are those of :meth:`netsim.results.Results.rebound`, where its
+    acceleration first rises to zero after the maximum crush (a contact's opening); the test's
+    are the pulse analysis's, where its force first falls to zero."""
 
     model: str
     crush_error: float
     t_max_crush_error: float
     rms_crush: float
     rebound_error: float
+    t_separation_error: float
     rating_crush: Rating
     rating_accel: Rating
     fitted: dict[str, float]
@@ -142,6 +154,7 @@ class Comparison:
             "t_max_crush_error": self.t_max_crush_error,
             "rms_crush": self.rms_crush,
             "rebound_error": self.rebound_error,
+            "t_separation_error": self.t_separation_error,
             "iso18571_crush": self.rating_crush.as_dict(),
             "iso18571_accel": self.rating_accel.as_dict(),
             "fitted": self.fitted,
@@ -149,19 +162,21 @@ class Comparison:
 
 
 def compare_one(name: str, res, node: str, data, t_end: float, fitted: dict[str, float]):
-    """Compare the results ``res`` of a model (sampled at the test's times) with ``data``."""
+    """Compare the results ``res`` of a model (sampled at the test's times) with ``data`` over
+    the rated interval from contact to ``t_end`` [s]."""
     keep = (data.t >= 0) & (data.t <= t_end)
     t = data.t[keep]
     x_model = np.interp(t, res.t, res[f"{node}.x"])
     a_model = np.interp(t, res.t, res[f"{node}.a"])
     C, t_m = res.max_crush(node)
-    v_r, _ = res.rebound(node)
+    v_r, t_r = res.rebound(node)  # the model's separation: its deceleration ends
     return Comparison(
         model=name,
         crush_error=C - data.max_crush,
         t_max_crush_error=t_m - data.t_max_crush,
         rms_crush=float(np.sqrt(np.mean((x_model - data.x[keep]) ** 2))),
         rebound_error=v_r - data.rebound_velocity,
+        t_separation_error=t_r - data.t_separation,
         rating_crush=iso18571(t, data.x[keep], x_model),
         rating_accel=iso18571(t, data.a[keep], a_model),
         fitted=fitted,

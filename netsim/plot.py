@@ -197,8 +197,12 @@ def plot_pulse(pulse, res, out: str | Path) -> None:
     plt.close(fig)
 
 
-def plot_comparison(data, curves, t_end: float, out: str | Path) -> None:
-    """The test's crush and acceleration with each model's (the paper's Fig. 18, two panels)."""
+def plot_comparison(
+    data, curves, t_end: float, out: str | Path, t_contact: float | None = None
+) -> None:
+    """The test's crush and acceleration with each model's (the paper's Fig. 18, two panels),
+    over the whole record.  ``t_end`` [s]: the end of the rated interval (a dotted line when
+    the record goes on after it); ``t_contact`` [s]: the end of the contact, shaded."""
     plt = _figure()
     fig, (ax_x, ax_a) = plt.subplots(2, 1, figsize=(6.4, 6.4), sharex=True)
     keep = data.t >= 0
@@ -207,12 +211,17 @@ def plot_comparison(data, curves, t_end: float, out: str | Path) -> None:
     for name, res, node in curves:
         ax_x.plot(res.t * 1e3, res[f"{node}.x"], lw=1.3, label=name)
         ax_a.plot(res.t * 1e3, res[f"{node}.a"] / 9.80665, lw=1.3, label=name)
+    contact = t_end if t_contact is None else t_contact
+    short = t_end < float(data.t[-1])  # the rated interval ends before the record
     for ax in (ax_x, ax_a):
-        ax.axvspan(0, t_end * 1e3, color="0.93", zorder=0)
+        ax.axvspan(0, contact * 1e3, color="0.93", zorder=0)
+        if short:
+            ax.axvline(t_end * 1e3, color="0.4", lw=0.8, ls=":")
         ax.legend(loc="best", fontsize=7)
     ax_x.set_ylabel("crush [m]")
     ax_a.set_ylabel("acceleration [g]")
-    ax_a.set_xlabel("time [ms] (shaded: contact, the rated interval)")
+    rated = f"0-{t_end * 1e3:.1f} ms, dotted" if short else "the whole record"
+    ax_a.set_xlabel(f"time [ms] (shaded: contact; rated: {rated})")
     fig.savefig(out)
     plt.close(fig)
 
