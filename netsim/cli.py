@@ -752,14 +752,14 @@ def cmd_compare(args: argparse.Namespace) -> int:
         t_end = t_record
     elif until == WINDOW_CONTACT:
         t_end = min(t_contact, t_record)
-    elif until > t_record:
+    elif until > t_record + float(np.median(np.diff(data.t))):
         raise NetsimError(
             f"{until * 1e3:g} ms is past the end of the record ({t_record * 1e3:g} ms): give a "
             "shorter time, or 'record'",
             f"--window {args.window}",
         )
-    else:
-        t_end = until
+    else:  # up to a sample beyond: '300 ms' for a record whose last sample is at 299.9 ms
+        t_end = min(until, t_record)
     mass = _test_mass(args, pulse)
     rows, curves, failed, warned = [], [], [], []
     for path in args.models:

@@ -293,6 +293,8 @@ def test_compare_rates_the_whole_record_by_default():
     assert f"contact 0-{contact * 1e3:.1f} ms" in header and f"rated 0-{end * 1e3:.1f} ms" in header
     assert compare_pole("--window", "contact")["window"] == [0.0, contact]
     assert compare_pole("--window", "150 ms")["window"] == [0.0, 0.15]
+    # a time up to one sample past the last is the end of the record (300 ms for 299.9 ms)
+    assert compare_pole("--window", "250.09 ms")["window"] == report["window"]
 
 
 @pytest.mark.parametrize(
@@ -302,7 +304,7 @@ def test_compare_rates_the_whole_record_by_default():
         ("-5 ms", "--window -5 ms: must be > 0 s"),
         ("300 kg", "--window 300 kg:"),
         ("soon", "--window soon:"),
-        ("2 s", "--window 2 s: 2000 ms is past the end of the record"),
+        ("250.2 ms", "--window 250.2 ms: 250.2 ms is past the end of the record (250 ms)"),
     ],
 )
 def test_compare_window_bad_values(value, message, tmp_path):
