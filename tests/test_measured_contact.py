@@ -199,7 +199,8 @@ def test_one_compare_with_every_model_fitted_ranks_it_first():
     assert ranking[0]["score"] > ranking[1]["score"] + 0.3
     # the model's description: the fit to the crush over the contact stiffens the unloading
     mine = ranking[0]
-    assert mine["fitted"]["k_unload"] == pytest.approx(31.27e6, rel=0.01) > k_unload()
+    assert mine["fitted"]["k_unload"] == pytest.approx(31.27e6, rel=0.01)
+    assert mine["fitted"]["k_unload"] > k_unload()
     assert mine["fitted"]["scale"] == pytest.approx(0.98841, rel=1e-3)
     assert mine["t_separation_error"] == pytest.approx(-0.0051, abs=2e-4)
     assert mine["rebound_error"] == pytest.approx(0.21, abs=0.02)
