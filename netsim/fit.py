@@ -28,6 +28,10 @@ energy quadratures.
   elasto-plastic spring's yield switch), at which LSODA's stiff mode chatters and can stall
   for minutes in one evaluation; an explicit Runge-Kutta method steps through the switch.  The
   model file's ``simulate.method`` is used instead when it is not ``auto``.
+* A network whose elements switch modes (a contact, a crush-spring) runs the segment loop of
+  :func:`netsim.solve.simulate`, without its acceptance checks and retry (see
+  ``_Simulator._modal``): a crush-spring's ``k_unload`` and ``scale`` are fitted like any
+  other positive parameter.
 * An evaluation that fails (the network cannot be reduced, the solver fails or diverges, or it
   needs more than RHS_BUDGET right-hand sides) gets the residual PENALTY everywhere.
 
@@ -456,20 +460,7 @@ class _Simulator:
                 for n in self.nodes
             }
             if ode.dae.modal_groups:
-                # modes switch: the run loop of simulate, segment by segment
-                from netsim.solve import simulate
-
-                res = simulate(
-                    ode,
-                    float(self.t[-1]),
-                    t_eval=self.t,
-                    method=self.requested,
-                    rtol=self.rtol,
-                    atol=self.atol,
-                    max_crush_of=[],
-                )
-                self.method = res.info["method"]
-                out = {n: (res[f"{n}.x"], res[f"{n}.a"] if accel else None) for n in self.nodes}
+                out = self._modal(ode, accel)
             elif method == "exact":
                 if not is_lti(ode):
                     raise NetsimError(
@@ -511,6 +502,25 @@ class _Target:
         """The node's simulated crush [m] and acceleration [m/s^2] at this channel's times."""
         x, a = runs[self.node]
         return x[self.index], None if a is None else a[self.index]
+
+    def _modal(self, ode: ReducedODE, accel: bool) -> dict:
+        """Crush [m] and acceleration [m/s^2] of every fitted node at the data times, for a network
+        whose elements switch modes: the run loop of :func:`netsim.solve.simulate`, segment
+        by segment (each on the exact flow when its modes are linear), without simulate's
+        acceptance checks.  Those judge a result for the user (its energy balance to 100 rtol)
+        and retry a failed one with Radau at rtol 1e-10: for a crush-spring reading a measured
+        curve of hundreds of points that retry takes minutes per evaluation, and at the fit's
+        rtol the energy balance of the curve's quadrature fails by a little (1.2e-5 against
+        1e-5 on test 10146), while the crush the fit compares is accurate to rtol."""
+        from netsim.results import Results
+        from netsim.solve import _run_segments
+
+        segments, transitions, used = _run_segments(
+            ode, float(self.t[-1]), self.t, self.requested, self.rtol, self.atol, [], (), None
+        )
+        self.method = "+".join(used)
+        res = Results.from_segments(segments, [], transitions)
+        return {n: (res[f"{n}.x"], res[f"{n}.a"] if accel else None) for n in self.nodes}
 
 
 class _Objective:

@@ -273,11 +273,16 @@ class Results:
         driven[list(dae.prescribed)] = True
         free = np.flatnonzero(~dae.fixed | driven)
         parts = []
-        for ode, run, held in segments:
-            for g in ode.dae.modal_groups:
-                if id(g) in held:
-                    g.held = {k: v.copy() for k, v in held[id(g)].items()}
-            parts.append(_evaluate(ode, run, free))
+        given = {id(g): g.held for g in dae.modal_groups}
+        try:
+            for ode, run, held in segments:
+                for g in ode.dae.modal_groups:
+                    if id(g) in held:
+                        g.held = {k: v.copy() for k, v in held[id(g)].items()}
+                parts.append(_evaluate(ode, run, free))
+        finally:  # leave the network in the modes it was given
+            for g in dae.modal_groups:
+                g.held = given[id(g)]
         t = np.concatenate([p[0] for p in parts])
         data = {k: np.concatenate([p[1][k] for p in parts]) for k in parts[0][1]}
         energy = {k: np.concatenate([p[2][k] for p in parts]) for k in parts[0][2]}

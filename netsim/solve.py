@@ -330,6 +330,9 @@ def _run_segments(ode, t_end, t_out, method, rtol, atol, builtin, events, progre
     dae = ode.dae
     modal = dae.modal_groups
     initial = {id(g): {k: v.copy() for k, v in g.held.items()} for g in modal}
+    # the caller's reduced system serves its own modes, and a run that comes back to them
+    # restarts it: give its initial state back at the end
+    first, given = ode, (ode.y0.copy(), dae.x0.copy(), ode._u_last.copy())
     cache = {dae.mode_key(): ode}
     segments: list = []
     transitions: list[Transition] = []
@@ -404,6 +407,7 @@ def _run_segments(ode, t_end, t_out, method, rtol, atol, builtin, events, progre
     finally:
         for g in modal:  # leave the network as it was given
             g.held = {k: v.copy() for k, v in initial[id(g)].items()}
+        first.y0, first.dae.x0, first._u_last = given
     return segments, transitions, used
 
 
