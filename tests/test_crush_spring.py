@@ -152,3 +152,34 @@ def test_an_unloading_softer_than_the_curve_is_refused():
     with pytest.raises(netsim.NetsimError, match="below the curve's largest secant stiffness"):
         crush_net(([0.0, 0.2], [0.0, 2e5]), ku=1e5)
     crush_net(([0.0, 0.2], [0.0, 2e5]), ku=1e6)  # equal to the secant: a purely elastic unload
+
+
+@pytest.mark.parametrize(
+    "element, message",
+    [
+        (
+            "{type: crush-spring, from: car, to: barrier, k_unload: 4 MN/m, "
+            "curve: {file: curve.csv, force_col: F}}",
+            "elements.zone.curve",
+        ),
+        ("{type: contact, from: car, to: barrier, k: 0 N/m}", "elements.zone.k: k must be > 0"),
+        ("{type: contact, from: car, to: barrier, k: -1 kN/m}", "elements.zone.k: k must be > 0"),
+    ],
+)
+def test_unknown_curve_columns_and_non_positive_contact_stiffness(
+    tmp_path, capsys, element, message
+):
+    (tmp_path / "curve.csv").write_text("crush,force,branch\n0,0,loading\n0.5,2e5,loading\n")
+    model = tmp_path / "crush.yaml"
+    model.write_text(
+        "name: crush\n"
+        "nodes:\n  car: {mass: 873 kg, v0: 9.86 m/s}\n  barrier: {fixed: true}\n"
+        f"elements:\n  zone: {element}\n"
+        "simulate: {t_end: 0.3 s, dt: 0.1 ms}\n"
+    )
+    assert main(["simulate", str(model)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert f"crush.yaml:6 {message}" in err, err
+    if "force_col" in element:
+        assert "'F'" in err and "crush, force, branch" in err, err
