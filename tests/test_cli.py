@@ -135,7 +135,8 @@ def test_plot_command(tmp_path):
 def test_yaml_round_trip(tmp_path):
     for path in MODELS:
         model = spec.load(path)
-        again = spec.from_dict(yaml.safe_load(model.to_yaml()))
+        # read as if in the model's place: a curve's relative file: starts at its folder
+        again = spec.from_dict(yaml.safe_load(model.to_yaml()), str(path))
         assert again.spec == model.spec
         assert again.network().elements.keys() == model.network().elements.keys()
 
