@@ -483,6 +483,25 @@ class _Simulator:
                 raise _Failed("the solution is not finite")
         return out
 
+    def _modal(self, ode: ReducedODE, accel: bool) -> dict:
+        """Crush [m] and acceleration [m/s^2] of every fitted node at the data times, for a network
+        whose elements switch modes: the run loop of :func:`netsim.solve.simulate`, segment
+        by segment (each on the exact flow when its modes are linear), without simulate's
+        acceptance checks.  Those judge a result for the user (its energy balance to 100 rtol)
+        and retry a failed one with Radau at rtol 1e-10: for a crush-spring reading a measured
+        curve of hundreds of points that retry takes minutes per evaluation, and at the fit's
+        rtol the energy balance of the curve's quadrature fails by a little (1.2e-5 against
+        1e-5 on test 10146), while the crush the fit compares is accurate to rtol."""
+        from netsim.results import Results
+        from netsim.solve import _run_segments
+
+        segments, transitions, used = _run_segments(
+            ode, float(self.t[-1]), self.t, self.requested, self.rtol, self.atol, [], (), None
+        )
+        self.method = "+".join(used)
+        res = Results.from_segments(segments, [], transitions)
+        return {n: (res[f"{n}.x"], res[f"{n}.a"] if accel else None) for n in self.nodes}
+
 
 class _Target:
     """One channel's observations in the fit's window and how its residual is scaled."""
@@ -502,25 +521,6 @@ class _Target:
         """The node's simulated crush [m] and acceleration [m/s^2] at this channel's times."""
         x, a = runs[self.node]
         return x[self.index], None if a is None else a[self.index]
-
-    def _modal(self, ode: ReducedODE, accel: bool) -> dict:
-        """Crush [m] and acceleration [m/s^2] of every fitted node at the data times, for a network
-        whose elements switch modes: the run loop of :func:`netsim.solve.simulate`, segment
-        by segment (each on the exact flow when its modes are linear), without simulate's
-        acceptance checks.  Those judge a result for the user (its energy balance to 100 rtol)
-        and retry a failed one with Radau at rtol 1e-10: for a crush-spring reading a measured
-        curve of hundreds of points that retry takes minutes per evaluation, and at the fit's
-        rtol the energy balance of the curve's quadrature fails by a little (1.2e-5 against
-        1e-5 on test 10146), while the crush the fit compares is accurate to rtol."""
-        from netsim.results import Results
-        from netsim.solve import _run_segments
-
-        segments, transitions, used = _run_segments(
-            ode, float(self.t[-1]), self.t, self.requested, self.rtol, self.atol, [], (), None
-        )
-        self.method = "+".join(used)
-        res = Results.from_segments(segments, [], transitions)
-        return {n: (res[f"{n}.x"], res[f"{n}.a"] if accel else None) for n in self.nodes}
 
 
 class _Objective:
