@@ -201,7 +201,9 @@ def test_two_mass_10146_is_the_two_channel_fit_its_description_names(tmp_path, c
 
 
 def compare(curve: int, node: str, models: list[Path], capsys) -> list[dict]:
+    # rated over each channel's contact, the window the two-mass model was fitted over
     args = ["compare", str(EV5), *map(str, models), "--curve", str(curve), "--cfc", "60"]
+    args += ["--window", "contact"]
     main([*args, "--node", node, "--keep-fitted", "--json"])
     return json.loads(capsys.readouterr().out)["ranking"]
 
@@ -229,10 +231,12 @@ def single_mass_models() -> list[Path]:
 
 @pytest.mark.slow
 def test_two_mass_model_ranks_first_on_both_channels_among_all_bundled_models(capsys):
-    """Every single-mass model file in models/, fitted by compare to each channel itself (a
-    model whose fit fails is left out of the ranking), against the two-mass model as fitted
-    to both: first on curve 95 (the claim) and on curve 93 too.  About 30 s."""
-    singles = single_mass_models()
+    """Every linear single-mass model file in models/, fitted by compare to each channel
+    itself (a model whose fit fails is left out of the ranking), against the two-mass model as
+    fitted to both: first on curve 95 (the claim) and on curve 93 too.  (The crush model
+    barrier-crush-10146, whose loading curve is curve 93 itself, is left out: it is built from
+    that channel.)  About 30 s."""
+    singles = [p for p in single_mass_models() if p.stem != "barrier-crush-10146"]
     assert len(singles) >= 8
     for curve, node in ((95, "fore"), (93, "aft")):
         ranking = compare(curve, node, [*singles, TWO_MASS], capsys)
