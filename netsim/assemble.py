@@ -9,6 +9,19 @@ the node positions [m] and velocities [m/s], ``z`` the elements' internal states
 that are zero are the zero-mass nodes: their balance is ``0 = F_i``, an algebraic equation.
 The assembler never looks at what an element is; it only calls the contract of
 :class:`netsim.elements.base.Element`.  All work here is linear in the network size.
+
+Rigid links (:class:`netsim.elements.rigid.RigidLink`) are contracted here: the nodes they join
+form a *linked group* that moves as one body with its *master* node (the group's fixed or
+prescribed node if it has one, else its heaviest node, then one with ``x0`` given, then the
+first in model order).  Every other member *follows* it at a constant offset (their initial
+separation; a member without ``x0`` starts where the node it is linked to starts) and has no
+unknown of its own.  With ``P`` the map from the masters' motion to every node's
+(``x = P x + offset``), the mass matrix is ``P^T M P`` (the masses add on the master), the
+forces ``P^T F`` and their Jacobians ``P^T J P``: the master's balance is the body's.  Refused,
+naming the nodes: links that close a loop (their forces would be undetermined), a linked group
+with two fixed or prescribed nodes (a loop with the ground, or two given motions), members whose
+given ``v0`` differ, and elements with internal states on a following node (the link's force is
+taken from the balance of those nodes).
 """
 
 from __future__ import annotations
@@ -18,10 +31,36 @@ from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
+import scipy.sparse.csgraph as csgraph
 
 from netsim.elements.base import DENSE_LIMIT, Element
-from netsim.errors import NetsimError
+from netsim.elements.rigid import RigidLink
+from netsim.errors import NetsimError, ReductionError
 from netsim.network import Network
+
+
+@dataclass(frozen=True)
+class Links:
+    """The rigid links of a network, contracted (see the module docstring).
+
+    Arrays over the network's nodes unless noted: ``master`` the node whose motion each node
+    follows (itself when it is not linked, or is a master); ``offset`` ``x_i - x_master`` [m];
+    ``parent`` the neighbour toward the master in the tree of links (-1 at masters and unlinked
+    nodes).  ``slaves``: the following nodes, each after its parent.  Per link, in the order of
+    ``names``: ``child``, its end away from the master, and ``sign``, +1 when that is its
+    ``from`` node, -1 when it is its ``to`` node.  ``P`` (n, n) maps the masters' positions to
+    every node's; ``M_raw`` is the mass matrix before contraction [kg].
+    """
+
+    names: list[str]
+    master: np.ndarray
+    offset: np.ndarray
+    parent: np.ndarray
+    slaves: np.ndarray
+    child: np.ndarray
+    sign: np.ndarray
+    P: sp.csr_matrix
+    M_raw: sp.csr_matrix | None = None
 
 
 @dataclass
@@ -43,6 +82,9 @@ class DAE:
     element_slices: list[tuple[Element, slice]]  # where each group's states sit in z
     # driven nodes: index -> PrescribedMotion (their rows of ``fixed`` are True: no unknowns)
     prescribed: dict[int, Any] = field(default_factory=dict)
+    # rigid links, contracted: ``M``, ``mass``, ``depends_*`` and every evaluation below are
+    # those of the contracted network (None: no links)
+    links: Links | None = None
 
     @property
     def n_nodes(self) -> int:
@@ -61,7 +103,7 @@ class DAE:
     def in_present_modes(self, x: np.ndarray, v: np.ndarray) -> DAE:
         """This network with the structure of the elements' present modes, starting from node
         positions ``x`` [m] and velocities ``v`` [m/s] (every node) reached by a run."""
-        dx, dv = _structure(self.groups, self.n_nodes)
+        dx, dv = self._contracted(*_structure(self.groups, self.n_nodes))
         no = np.zeros(self.n_nodes, dtype=bool)
         return replace(
             self, x0=x.copy(), v0=v.copy(), x0_given=no, v0_given=no, depends_x=dx, depends_v=dv
@@ -70,8 +112,66 @@ class DAE:
     def with_every_element_acting(self) -> DAE:
         """The structure with every element acting whatever its mode: the network as a whole,
         whose refusals (bare nodes, floating parts, singular balances) are the user's."""
-        dx, dv = _structure(self.groups, self.n_nodes, every_mode=True)
+        dx, dv = self._contracted(*_structure(self.groups, self.n_nodes, every_mode=True))
         return replace(self, depends_x=dx, depends_v=dv)
+
+    def _contracted(self, dx: sp.csr_matrix, dv: sp.csr_matrix):
+        """The structure of the contracted network: a follower's dependencies are its
+        master's, and its balance part of its master's."""
+        if self.links is None:
+            return dx, dv
+        P = self.links.P
+        return tuple((P.T @ d.astype(float) @ P).astype(bool).tocsr() for d in (dx, dv))
+
+    # -- rigid links ----------------------------------------------------------------------------
+    def follow(self, x: np.ndarray, v: np.ndarray | None = None, a: np.ndarray | None = None):
+        """Give, in place, every following node its master's motion: ``x`` [m] at its offset,
+        ``v`` [m/s] and ``a`` [m/s^2] as they are (node vectors (n_nodes, k))."""
+        L = self.links
+        if L is None:
+            return
+        m = L.master[L.slaves]
+        x[L.slaves] = x[m] + L.offset[L.slaves, None]
+        for arr in (v, a):
+            if arr is not None:
+                arr[L.slaves] = arr[m]
+
+    def _expanded(self, x: np.ndarray, v: np.ndarray):
+        """Copies of x and v in which the following nodes move with their masters."""
+        if self.links is None:
+            return x, v
+        x, v = np.array(x, dtype=float), np.array(v, dtype=float)
+        self.follow(x, v)
+        return x, v
+
+    def _fold(self, F: np.ndarray) -> np.ndarray:
+        """``P^T F``: the forces on a linked group act on its master (in place)."""
+        L = self.links
+        if L is not None:
+            np.add.at(F, L.master[L.slaves], F[L.slaves])
+            F[L.slaves] = 0.0
+        return F
+
+    def link_forces(self, x, v, a, t) -> np.ndarray:
+        """Force [N] of every rigid link (compression positive), in the order of
+        ``links.names``, at node motions x, v, a (n_nodes, k): the balance of the link's side
+        away from its master, ``sum (F - M a)`` over the nodes there (with the sign of
+        :class:`~netsim.elements.rigid.RigidLink`), where F are the other elements' forces."""
+        L = self.links
+        x, v = self._expanded(x, v)
+        a = np.array(a, dtype=float)
+        a[L.slaves] = a[L.master[L.slaves]]
+        side = -(L.M_raw @ a)
+        slave = np.zeros(self.n_nodes, dtype=bool)
+        slave[L.slaves] = True
+        for g in self.groups:
+            # only the following nodes' rows are summed; groups with internal states are
+            # refused on them (see _check_states), so the others need no states here
+            if not g.n_states and slave[g.nodes].any():
+                side = side + g.node_forces(x, v, np.zeros((len(g), 0, x.shape[1])), t)
+        for c in L.slaves[::-1]:  # children before parents: the sums of subtrees
+            side[L.parent[c]] += side[c]
+        return L.sign[:, None] * side[L.child]
 
     @property
     def n_states(self) -> int:
@@ -82,21 +182,28 @@ class DAE:
 
     # -- evaluation ---------------------------------------------------------------------------
     # Node vectors x, v are (n_nodes, k) for k instants; t is (k,); z is the (n_z, k) stack of
-    # all internal states, each group's block reshaped to (n_instances, n_states, k).
+    # all internal states, each group's block reshaped to (n_instances, n_states, k).  With
+    # rigid links, forces and jacobians read the following nodes' motion from their masters
+    # (the reducer sets only the masters' while it solves); the other evaluations take every
+    # node's motion as given, consistent (ReducedODE.complete and motion give it so), which
+    # lets the exact path probe the power of each node's variables on its own.
     def _z(self, z: np.ndarray, group: Element, sl: slice) -> np.ndarray:
         return z[sl].reshape(len(group), group.n_states, z.shape[-1])
 
     def forces(self, x: np.ndarray, v: np.ndarray, z: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """Net element and source force on every node [N], +x positive, (n_nodes, k)."""
-        total = np.zeros_like(x)
+        """Net element and source force on every node [N], +x positive, (n_nodes, k); a linked
+        group's on its master (zero on the following nodes)."""
+        x, v = self._expanded(x, v)
+        total = np.zeros_like(x, dtype=float)
         for g, sl in self.element_slices:
             total += g.node_forces(x, v, self._z(z, g, sl), t)
-        return total
+        return self._fold(total)
 
     def jacobians(self, x, v, z, t):
         """dF/dx [N/m] and dF/dv [N s/m] at one instant: dense arrays for small networks
         (``DENSE_LIMIT`` nodes), sparse CSR matrices otherwise."""
         n = self.n_nodes
+        x, v = self._expanded(x, v)
         dense = n <= DENSE_LIMIT
         jx = np.zeros((n, n)) if dense else sp.csr_matrix((n, n))
         jv = np.zeros((n, n)) if dense else sp.csr_matrix((n, n))
@@ -108,6 +215,9 @@ class DAE:
             else:
                 jx = jx + sp.csr_matrix(gx)
                 jv = jv + sp.csr_matrix(gv)
+        if self.links is not None:  # P^T J P: the contracted network's
+            P = self.links.P.toarray() if dense else self.links.P
+            jx, jv = (P.T @ j @ P for j in (jx, jv))
         return (jx, jv) if dense else (jx.tocsr(), jv.tocsr())
 
     def state_rates(self, x, v, z, t) -> np.ndarray:
@@ -203,8 +313,164 @@ def _structure(
     return build("x"), build("v")
 
 
+def _quoted(names: list[str], limit: int = 8) -> str:
+    shown = ", ".join(f"'{n}'" for n in names[:limit])
+    return shown + (f" and {len(names) - limit} more" if len(names) > limit else "")
+
+
+def _refuse(message: str, nodes: list[str], *key_path: str) -> ReductionError:
+    """A ReductionError whose ``key_path`` (e.g. ``("elements", "link")``) tells a model file's
+    reader where to locate it."""
+    exc = ReductionError(message, nodes)
+    exc.key_path = key_path
+    return exc
+
+
+def check_links(net: Network) -> None:
+    """Refuse the rigid links of ``net`` that cannot be contracted (see the module docstring)
+    with a ReductionError that names the nodes, and the key to blame in a model file
+    (``exc.key_path``, e.g. ``("elements", "link")``)."""
+    _contract(net)
+
+
+def _contract(net: Network) -> tuple[Links, np.ndarray, np.ndarray] | None:
+    """The rigid links of ``net`` contracted (None when it has none), with every node's initial
+    position [m] and velocity [m/s] (a linked group's velocity on all its members)."""
+    links = [el for el in net.elements.values() if issubclass(el.type, RigidLink)]
+    if not links:
+        return None
+    names = list(net.nodes)
+    index = {n: i for i, n in enumerate(names)}
+    nodes = list(net.nodes.values())
+    n = len(names)
+    held = np.array([nd.fixed or nd.prescribed is not None for nd in nodes])
+    # union-find in model order: the first link whose ends are already one group closes a loop
+    root = list(range(n))
+    held_in = [i if held[i] else -1 for i in range(n)]
+
+    def find(i: int) -> int:
+        while root[i] != i:
+            root[i] = root[root[i]]
+            i = root[i]
+        return i
+
+    for el in links:
+        a, b = (index[p] for p in el.nodes)
+        ra, rb = find(a), find(b)
+        if ra == rb:
+            group = [names[i] for i in range(n) if find(i) == ra]
+            raise _refuse(
+                f"rigid link '{el.name}' closes a loop of rigid links through nodes "
+                f"{_quoted(group)}: they are already held together, so the loop's forces are "
+                f"undetermined; remove '{el.name}'",
+                group,
+                "elements",
+                el.name,
+            )
+        ha, hb = held_in[ra], held_in[rb]
+        if ha >= 0 and hb >= 0:
+            kinds = ["prescribed" if nodes[h].prescribed is not None else "fixed" for h in (ha, hb)]
+            pair = [names[ha], names[hb]]
+            why = (
+                "closes a loop with the ground: nothing can move and the link's force is "
+                "undetermined; remove the link"
+                if kinds == ["fixed", "fixed"]
+                else "would hold a given motion to another one (or to the ground); drop one of "
+                "the motions, or the link"
+            )
+            raise _refuse(
+                f"rigid link '{el.name}' joins {kinds[0]} node '{pair[0]}' to {kinds[1]} node "
+                f"'{pair[1]}' (directly or through other rigid links), which {why}",
+                pair,
+                "elements",
+                el.name,
+            )
+        root[ra] = rb
+        held_in[rb] = max(ha, hb)
+    group = np.array([find(i) for i in range(n)])
+    mass = np.array([nd.mass for nd in nodes])
+    x0_given = np.array([nd.x0 is not None for nd in nodes])
+    idx = np.arange(n)
+    # the master of each group: held, else heaviest, else with x0 given, else first
+    order = np.lexsort((idx, ~x0_given, -mass, ~held, group))
+    first = np.ones(n, dtype=bool)
+    first[1:] = group[order[1:]] != group[order[:-1]]
+    master = np.empty(n, dtype=np.int64)
+    master_of_group = dict(zip(group[order[first]], order[first]))
+    master[:] = [master_of_group[g] for g in group]
+    # the tree of links from every master: a breadth-first search from a node joined to them
+    ends = np.array([[index[p] for p in el.nodes] for el in links])
+    linked = np.unique(ends)
+    masters = np.unique(master[linked])
+    rows = np.concatenate([ends[:, 0], np.full(len(masters), n)])
+    cols = np.concatenate([ends[:, 1], masters])
+    graph = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n + 1, n + 1))
+    bfs, pred = csgraph.breadth_first_order(graph, n, directed=False)
+    parent = np.where((pred >= 0) & (pred < n), pred, -1)[:n]
+    slaves = np.array([i for i in bfs if i < n and parent[i] >= 0], dtype=np.int64)
+    child = np.where(parent[ends[:, 0]] == ends[:, 1], ends[:, 0], ends[:, 1])
+    sign = np.where(child == ends[:, 0], 1.0, -1.0)
+    # where each node starts, and the group's velocity
+    x_start = np.array([0.0 if nd.x0 is None else nd.x0 for nd in nodes])
+    v_start = np.array([0.0 if nd.v0 is None else nd.v0 for nd in nodes])
+    v_given = np.array([nd.v0 is not None for nd in nodes])
+    for m in masters:
+        motion = nodes[m].prescribed
+        if motion is not None:
+            xm, vm, _ = motion.at(np.zeros(1))
+            x_start[m], v_start[m], v_given[m] = float(xm[0]), float(vm[0]), True
+        elif nodes[m].fixed:
+            v_given[m] = True
+    source = {int(m): int(m) for m in masters}  # the node whose v0 the group moves with
+    for s in slaves:
+        p = parent[s]
+        if not x0_given[s]:
+            x_start[s] = x_start[p]
+        m = int(master[s])
+        if v_given[s] and not v_given[source[m]]:
+            source[m] = int(s)
+    link_of = {int(c): el.name for c, el in zip(child, links)}
+    for s in slaves:
+        src = source[int(master[s])]
+        if v_given[s] and abs(v_start[s] - v_start[src]) > 1e-12 * max(1.0, abs(v_start[src])):
+            pair = [names[s], names[src]]
+            raise _refuse(
+                f"node '{pair[0]}' has v0 = {v_start[s]:g} m/s, but the node '{pair[1]}' that "
+                f"rigid links join it to moves at {v_start[src]:g} m/s (linked nodes move "
+                "together): give v0 on one of them only, or equal ones",
+                pair,
+                "nodes",
+                pair[0],
+                "v0",
+            )
+    is_slave = np.zeros(n, dtype=bool)
+    is_slave[slaves] = True
+    for el in net.elements.values():
+        on = [p for p in el.nodes if is_slave[index[p]]]
+        if el.type.n_states and on:
+            m = names[master[index[on[0]]]]
+            raise _refuse(
+                f"element '{el.name}' ({el.type.type_name}) has internal states and acts on "
+                f"node '{on[0]}', which rigid link '{link_of[index[on[0]]]}' joins to '{m}': "
+                "a rigid link's force is taken from the balance of the nodes that follow "
+                f"'{m}', where netsim does not evaluate elements with internal states; connect "
+                f"'{el.name}' to '{m}' instead (the same point)",
+                [on[0], m],
+                "elements",
+                el.name,
+            )
+    offset = x_start - x_start[master]
+    P = sp.csr_matrix((np.ones(n), (idx, master)), shape=(n, n))
+    v_group = v_start.copy()
+    for m, src in source.items():
+        v_group[master == m] = v_start[src]
+    found = Links([el.name for el in links], master, offset, parent, slaves, child, sign, P)
+    return found, x_start, v_group
+
+
 def assemble(net: Network) -> DAE:
-    """Write the DAE of ``net``: node arrays, element groups, mass matrix and structure."""
+    """Write the DAE of ``net``: node arrays, element groups, mass matrix and structure, with
+    its rigid links contracted (see the module docstring)."""
     if not net.nodes:
         raise NetsimError(f"network '{net.name}' has no nodes")
     names = list(net.nodes)
@@ -220,28 +486,49 @@ def assemble(net: Network) -> DAE:
             M = M + stamp
     x0 = np.array([0.0 if nd.x0 is None else nd.x0 for nd in nodes])
     v0 = np.array([0.0 if nd.v0 is None else nd.v0 for nd in nodes])
+    x0_given = np.array([nd.x0 is not None for nd in nodes])
+    v0_given = np.array([nd.v0 is not None for nd in nodes])
+    contracted = _contract(net)
+    links = None
+    if contracted is not None:
+        links, x0, v0 = contracted
+        links = replace(links, M_raw=M.tocsr())
+        P = links.P
+        M = P.T @ M @ P
+        mass = P.T @ mass
+        # a group's initial values are given when any member's are (followers have none)
+        x0_given = (P.T @ x0_given.astype(float)) > 0
+        v0_given = (P.T @ v0_given.astype(float)) > 0
     for g in groups:
         if g.modal:  # from the given values (zero-mass nodes: a guess the run corrects)
             g.start_modes(x0, v0)
-    dx, dv = _structure(groups, n)
     slices, start = [], 0
     for g in groups:
         size = g.n_states * len(g)
         slices.append((g, slice(start, start + size)))
         start += size
-    return DAE(
+    dae = DAE(
         name=net.name,
         node_names=names,
         mass=mass,
         fixed=np.array([nd.fixed or nd.prescribed is not None for nd in nodes]),
         x0=x0,
         v0=v0,
-        x0_given=np.array([nd.x0 is not None for nd in nodes]),
-        v0_given=np.array([nd.v0 is not None for nd in nodes]),
+        x0_given=x0_given,
+        v0_given=v0_given,
         groups=groups,
         M=M.tocsr(),
-        depends_x=dx,
-        depends_v=dv,
+        depends_x=sp.csr_matrix((n, n), dtype=bool),
+        depends_v=sp.csr_matrix((n, n), dtype=bool),
         element_slices=slices,
         prescribed={i: nd.prescribed for i, nd in enumerate(nodes) if nd.prescribed is not None},
+        links=links,
     )
+    dae.depends_x, dae.depends_v = dae._contracted(*_structure(groups, n))
+    if links is not None:
+        row = {name: k for k, name in enumerate(links.names)}
+        for g in groups:
+            if isinstance(g, RigidLink):
+                mine = np.array([row[name] for name in g.names])
+                g.bind(lambda x, v, a, t, mine=mine: dae.link_forces(x, v, a, t)[mine])
+    return dae

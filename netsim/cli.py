@@ -302,6 +302,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
             ("first-order", r.first_order),
             ("algebraic", r.algebraic),
             ("fixed", r.fixed),
+            ("linked", r.linked),
         )
         if len(idx)
     )

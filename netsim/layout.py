@@ -3,7 +3,12 @@
 ``y = [x_I, v_I, x_Z1, z, E_dissipated, W_sources]``:
 
 * ``x_I``, ``v_I``: positions [m] and velocities [m/s] of the inertial nodes;
-* ``x_Z1``: positions [m] of the first-order zero-mass nodes;
+* ``x_Z1``: positions [m] of the first-order zero-mass nodes, in node order, but for the
+  roots of floating groups (see :mod:`netsim.structure`), whose positions are algebraic: a
+  member of a floating group holds its position relative to its group's root.  So ``x_Z1``
+  holds one state fewer than there are first-order nodes for each floating group (``x_j2 -
+  x_j1`` for spring, joint j1, damper, joint j2, spring); ``ReducedODE.roles.first_order_states``
+  names the nodes it holds;
 * ``z``: internal states of the elements (their own units);
 * ``E_dissipated``, ``W_sources``: the energy turned into heat and the work done by sources
   since t = 0 [J], quadratures integrated with the motion.
@@ -20,7 +25,7 @@ import numpy as np
 
 @dataclass(frozen=True)
 class StateLayout:
-    """Where each part of the state vector sits (counts: inertial nodes, first-order nodes,
+    """Where each part of the state vector sits (counts: inertial nodes, first-order states,
     internal states)."""
 
     n_inertial: int

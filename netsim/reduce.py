@@ -1,10 +1,12 @@
 """Reduction of a network's DAE to an explicit ODE ``y' = f(t, y)`` (the numerical part).
 
 The roles of the nodes come from :mod:`netsim.structure` (inertial, first-order, algebraic,
-parked); the state layout from :mod:`netsim.layout`.  The zero-mass balances
-``0 = F_Z(x, v, z, t)`` are solved inside the right-hand side for ``u = (v of first-order
-nodes, x of algebraic nodes)`` by Newton's method with the elements' Jacobians; for linear
-networks the Jacobian is factored once and one step is exact.  The energy quadratures are
+floating groups of first-order nodes, parked, linked); the state layout from
+:mod:`netsim.layout`.  The zero-mass balances ``0 = F_Z(x, v, z, t)`` are solved inside the
+right-hand side for ``u = (w, x_R, x_A)``: the velocities of the first-order states (relative
+to their root in a floating group), the positions of the floating groups' roots and those of
+the algebraic nodes, by Newton's method with the elements' Jacobians; for linear networks the
+Jacobian is factored once and one step is exact.  The energy quadratures are
 integrated with the motion, so the balance is as accurate as the motion.
 """
 
@@ -47,32 +49,55 @@ class ReducedODE:
     (initial state).  ``park``: the DAE of one combination of element modes, in which
     zero-mass nodes that nothing acts on are parked (see :mod:`netsim.structure`); its
     initial values are the state reached, not the user's.
+
+    The zero-mass unknowns are ``u = (w, x_R, x_A)``: ``w`` the velocities of the first-order
+    states (for a member of a floating group, relative to its root: the rate of its state),
+    ``x_R`` the positions of the floating groups' roots (each moves its whole group) and ``x_A``
+    those of the algebraic nodes.
     """
 
     def __init__(self, dae: DAE, park: bool = False) -> None:
         self.dae = dae
-        self.roles = r = classify(dae, park)
+        r = classify(dae, park)
+        z0 = dae.initial_states()
+        if len(r.roots):
+            r = _confirm_groups(dae, r, z0)
+        self.roles = r
         check_structure(dae, r)
         n = dae.n_nodes
         self.nI, self.n1, self.n0 = len(r.inertial), len(r.first_order), len(r.algebraic)
+        S = self._S = r.first_order_states
+        self.nS, self.nR = len(S), len(r.roots)
         self.nz = dae.n_states
-        self.layout = StateLayout(self.nI, self.n1, self.nz)
+        self.layout = StateLayout(self.nI, self.nS, self.nz)
         self.n_motion = self.layout.n_motion
         self.linear = all(g.linear for g in dae.groups)
         self._Z = r.zero_mass
+        # the zero-mass balances are linear in u when every element on a zero-mass node is
+        # (a nonlinear element elsewhere does not depend on u): one exact step, factored once
+        on_z = np.zeros(n, dtype=bool)
+        on_z[self._Z] = True
+        owner = dae.links.master if dae.links is not None else np.arange(n)
+        self._u_linear = all(g.linear for g in dae.groups if on_z[owner[g.nodes]].any())
+        # members of floating groups among the states, and their roots' places in x_R
+        self._mem = np.flatnonzero(r.root_of[S] >= 0)
+        self._mem_nodes = S[self._mem]
+        self._mem_root = np.searchsorted(r.roots, r.root_of[self._mem_nodes])
+        # nodes whose velocity complete() does not give (it is a derivative along the motion)
+        self._implicit = np.concatenate([r.algebraic, r.roots, self._mem_nodes])
         # Mass matrix of inertial nodes: diagonal unless inerters couple nodes.
         M_II = dae.M[r.inertial][:, r.inertial].tocsc()
         off_diag = (M_II - sp.diags(M_II.diagonal())).count_nonzero()
         self._m_diag = M_II.diagonal() if off_diag == 0 else None
         self._M_lu = None if off_diag == 0 else _factor_mass(dae, r.inertial, M_II)
-        self._alg_power = _check_algebraic_attachments(dae, r)
+        self._alg_power = _check_algebraic_attachments(dae, r, self._implicit)
         # Selection matrices from y (motion part) and u to full node vectors.
         iy = np.arange(self.n_motion)
         self._Px = sp.csr_matrix(
             (
-                np.ones(self.nI + self.n1),
+                np.ones(self.nI + self.nS),
                 (
-                    np.concatenate([r.inertial, r.first_order]),
+                    np.concatenate([r.inertial, S]),
                     np.concatenate([iy[: self.nI], iy[2 * self.nI :]]),
                 ),
             ),
@@ -81,33 +106,53 @@ class ReducedODE:
         self._Pv = sp.csr_matrix(
             (np.ones(self.nI), (r.inertial, iy[self.nI : 2 * self.nI])), shape=(n, self.n_motion)
         )
-        nu = self.n1 + self.n0
+        nu = self.nS + self.nR + self.n0
+        xR = self.nS + np.arange(self.nR)
         self._Eu_x = sp.csr_matrix(
-            (np.ones(self.n0), (r.algebraic, self.n1 + np.arange(self.n0))), shape=(n, nu)
+            (
+                np.ones(self.nR + len(self._mem) + self.n0),
+                (
+                    np.concatenate([r.roots, self._mem_nodes, r.algebraic]),
+                    np.concatenate([xR, xR[self._mem_root], self.n1 + np.arange(self.n0)]),
+                ),
+            ),
+            shape=(n, nu),
         )
-        self._Eu_v = sp.csr_matrix(
-            (np.ones(self.n1), (r.first_order, np.arange(self.n1))), shape=(n, nu)
-        )
+        self._Eu_v = sp.csr_matrix((np.ones(self.nS), (S, np.arange(self.nS))), shape=(n, nu))
+        self._Eu = (small_dense(self._Eu_x), small_dense(self._Eu_v))
         self._u_lu = None
         self._u_lu_regular = None
-        self._u_zero = np.zeros((nu, 1))
         self._Fu = None  # dF/du (all nodes), constant for linear networks
         self._jac_const = None
-        z0 = dae.initial_states()
         x = dae.x0.copy()[:, None]
         v = np.where(dae.fixed, 0.0, dae.v0)[:, None]
         v[self._Z] = 0.0
         t0 = np.zeros(1)
+        q0 = dae.x0[S]
+        q0[self._mem] -= dae.x0[r.root_of[self._mem_nodes]]
+        x[S, 0] = q0
         if nu:
             self._factor_u(x, v, z0[:, None], t0)
-        guess = np.concatenate([dae.v0[r.first_order], dae.x0[r.algebraic]])[:, None]
+        guess = self._unknowns(dae.x0, dae.v0)
         self._u_last = guess
         u0 = self._solve_u(t0, x, v, z0[:, None], guess)[:, 0]
         self._u_last = u0[:, None]
+        self.y0 = self.layout.pack(dae.x0[r.inertial], dae.v0[r.inertial], q0, z0, [0.0, 0.0])
         self._check_initial(u0)
-        self.y0 = self.layout.pack(
-            dae.x0[r.inertial], dae.v0[r.inertial], dae.x0[r.first_order], z0, [0.0, 0.0]
-        )
+
+    def _unknowns(self, x: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """u (n_u, 1) of node positions x [m] and velocities v [m/s] (n_nodes,)."""
+        r = self.roles
+        w = v[self._S].copy()
+        w[self._mem] -= v[r.root_of[self._mem_nodes]]
+        return np.concatenate([w, x[r.roots], x[r.algebraic]])[:, None]
+
+    def _states_q(self, x: np.ndarray) -> np.ndarray:
+        """The first-order states of node positions x [m] (n_nodes,): positions, relative to
+        their root for members of floating groups."""
+        q = x[self._S].copy()
+        q[self._mem] -= x[self.roles.root_of[self._mem_nodes]]
+        return q
 
     def restart(self, x: np.ndarray, v: np.ndarray, z: np.ndarray, energies) -> np.ndarray:
         """Set ``y0`` to the state of node positions ``x`` [m], velocities ``v`` [m/s] (every
@@ -115,34 +160,42 @@ class ReducedODE:
         parked nodes stay where they are.  Returns ``y0``."""
         r = self.roles
         self.dae.x0[r.parked] = x[r.parked]
-        self._u_last = np.concatenate([v[r.first_order], x[r.algebraic]])[:, None]
-        self.y0 = self.layout.pack(x[r.inertial], v[r.inertial], x[r.first_order], z, energies)
+        self._u_last = self._unknowns(x, v)
+        self.y0 = self.layout.pack(x[r.inertial], v[r.inertial], self._states_q(x), z, energies)
         return self.y0
 
     # -- building full node vectors from states (columns are instants) ----------------------
     def _split(self, Y: np.ndarray, t: np.ndarray):
+        """(x, v, z) from the states; members of floating groups hold their relative positions
+        (``_set_u`` adds their root's), and the zero-mass velocities are not yet set."""
         r, lay = self.roles, self.layout
         k = Y.shape[1]
         x = np.repeat(self.dae.x0[:, None], k, axis=1)
         v = np.zeros((self.dae.n_nodes, k))
         x[r.inertial] = Y[lay.x_I]
         v[r.inertial] = Y[lay.v_I]
-        x[r.first_order] = Y[lay.x_Z1]
+        x[self._S] = Y[lay.x_Z1]
         for i, motion in self.dae.prescribed.items():
             x[i], v[i], _ = motion.at(t)
         return x, v, Y[lay.z]
 
-    def _set_u(self, x, v, u):
-        v[self.roles.first_order] = u[: self.n1]
-        x[self.roles.algebraic] = u[self.n1 :]
+    def _set_u(self, x, v, u, q):
+        """Write u into the node vectors; ``q``: the relative positions of the floating groups'
+        members (their states).  A root's velocity stays 0 and its members' are relative to it:
+        the rate elements of a floating group see only relative velocities."""
+        r = self.roles
+        v[self._S] = u[: self.nS]
+        xR = u[self.nS : self.n1]
+        x[r.roots] = xR
+        x[self._mem_nodes] = q + xR[self._mem_root]
+        x[r.algebraic] = u[self.n1 :]
 
     def _u_jacobian(self, x, v, z, t):
         jx, jv = self.dae.jacobians(x, v, z, t)
-        r = self.roles
-        if isinstance(jx, np.ndarray):
-            return np.hstack([jv[:, r.first_order], jx[:, r.algebraic]]), jx, jv
-        Fu = sp.hstack([jv[:, r.first_order], jx[:, r.algebraic]]).tocsr()
-        return Fu, jx, jv
+        if isinstance(jx, np.ndarray):  # a small network: the selections are dense too
+            Ex, Ev = self._Eu
+            return jx @ Ex + jv @ Ev, jx, jv
+        return (jx @ self._Eu_x + jv @ self._Eu_v).tocsr(), jx, jv
 
     def _factor_u(self, x, v, z, t, newton: bool = False):
         """LU of dF_Z/du at one instant; a singular one is a ReductionError naming nodes.
@@ -162,7 +215,7 @@ class ReducedODE:
                 dense = Ju if isinstance(Ju, np.ndarray) else Ju.toarray()
                 self._raise_singular(dense if dense.shape[0] <= 2000 else None)
             return self._u_lu_regular
-        if self.linear:
+        if self._u_linear:
             self._u_lu, self._Fu = lu, small_dense(Fu)
         self._u_scale = scale  # size of the balances' terms per unit of u
         return lu
@@ -184,17 +237,21 @@ class ReducedODE:
         return lu
 
     def _raise_singular(self, dense):
-        Z = self._Z
+        r = self.roles
+        # the unknown each column of dF_Z/du belongs to: a root's column moves its group
+        cols = np.concatenate([self._S, r.roots, r.algebraic])
         if dense is None:
-            culprits = list(Z)
+            culprits = list(self._Z)
         else:
             null = np.abs(np.linalg.svd(dense)[2][-1])
-            culprits = list(Z[null > 1e-8 * null.max()])
+            hit = cols[null > 1e-8 * null.max()]
+            groups = np.isin(r.root_of, hit[np.isin(hit, r.roots)])
+            culprits = sorted(set(hit) | set(np.flatnonzero(groups)))
         names = names_of(self.dae, culprits)
         raise ReductionError(
-            f"the force balances of zero-mass node(s) {quoted(names)} are singular: dampers or "
-            "springs joining only zero-mass nodes leave their motion undetermined; add a mass, "
-            "or a spring or damper to a fixed or massive node",
+            f"the force balances of zero-mass node(s) {quoted(names)} are singular: they cannot "
+            "be solved for the nodes' motion (elements with no stiffness or damping there, in "
+            "the present state?); add a mass, or a spring or damper to a fixed or massive node",
             names,
         )
 
@@ -202,15 +259,17 @@ class ReducedODE:
         """Solve the zero-mass balances for u (n_u, k), in place in x and v; return u."""
         if self.n1 + self.n0 == 0:
             return np.zeros((0, x.shape[1]))
+        q = x[self._mem_nodes].copy()
         u = np.array(guess, dtype=float)
-        self._set_u(x, v, u)
+        self._set_u(x, v, u, q)
         Z = self._Z
-        if self.linear:
+        if self._u_linear:
             u -= self._u_lu.solve(self.dae.forces(x, v, z, t)[Z])
-            self._set_u(x, v, u)
+            self._set_u(x, v, u, q)
             return u
         for j in range(x.shape[1]):  # Newton, one instant at a time
             xj, vj, zj, tj = x[:, j : j + 1], v[:, j : j + 1], z[:, j : j + 1], t[j : j + 1]
+            qj = q[:, j : j + 1]
             g = self.dae.forces(xj, vj, zj, tj)[Z]
             for _ in range(60):
                 lu = self._factor_u(xj, vj, zj, tj, newton=True)
@@ -222,7 +281,7 @@ class ReducedODE:
                 norm = np.max(np.abs(g))
                 for _ in range(20):  # backtrack: a kinked law can make a full step overshoot
                     trial = u[:, j : j + 1] - step
-                    self._set_u(xj, vj, trial)
+                    self._set_u(xj, vj, trial, qj)
                     g_new = self.dae.forces(xj, vj, zj, tj)[Z]
                     if np.max(np.abs(g_new)) <= norm:  # flat (yielding) stretches: move on
                         break
@@ -236,15 +295,22 @@ class ReducedODE:
                     f"t = {tj[0]:.6g} s: Newton's method on the zero-mass balances did not "
                     "converge; check the nonlinear elements' laws, or add small masses"
                 )
-            x[:, j : j + 1], v[:, j : j + 1] = xj, vj
         return u
 
     def _check_initial(self, u0):
+        """Refuse a given x0 or v0 of a zero-mass node that its force balance contradicts."""
         dae, r = self.dae, self.roles
-        for nodes, values, given, user, label, unit in (
-            (r.first_order, u0[: self.n1], dae.v0_given, dae.v0, "v0", "m/s"),
+        plain = np.setdiff1d(np.arange(self.nS), self._mem)
+        checks = [
+            (self._S[plain], u0[plain], dae.v0_given, dae.v0, "v0", "m/s"),
+            (r.roots, u0[self.nS : self.n1], dae.x0_given, dae.x0, "x0", "m"),
             (r.algebraic, u0[self.n1 :], dae.x0_given, dae.x0, "x0", "m"),
-        ):
+        ]
+        grouped = np.flatnonzero(r.root_of >= 0)
+        if dae.v0_given[grouped].any():  # their velocity is a derivative along the motion
+            v = self.motion(np.zeros(1), self.y0[:, None])[1][:, 0]
+            checks.append((grouped, v[grouped], dae.v0_given, dae.v0, "v0", "m/s"))
+        for nodes, values, given, user, label, unit in checks:
             for i, val in zip(nodes, values):
                 if given[i] and abs(user[i] - val) > 1e-9 * max(1.0, abs(val)):
                     raise ReductionError(
@@ -257,20 +323,26 @@ class ReducedODE:
     # -- the ODE --------------------------------------------------------------------------------
     def complete(self, t: np.ndarray, Y: np.ndarray):
         """Node positions, velocities (n_nodes, k), internal states and node forces at the k
-        instants ``t`` (k,) with states ``Y`` (n_y, k)."""
+        instants ``t`` (k,) with states ``Y`` (n_y, k).
+
+        The velocities of algebraic nodes are 0 here, and those of a floating group's members
+        relative to its root (see :meth:`_set_u`): :meth:`motion` gives the motion's own."""
         x, v, z = self._split(Y, np.asarray(t, dtype=float))
         if self.n1 + self.n0:
-            if self.linear:
+            if self._u_linear:
                 # The balances are linear in u: one evaluation at u = 0, then correct F.
                 k = Y.shape[1]
-                self._set_u(x, v, np.zeros((len(self._Z), k)))
+                q = x[self._mem_nodes].copy()
+                self._set_u(x, v, np.zeros((len(self._Z), k)), q)
                 F = self.dae.forces(x, v, z, t)
                 du = -self._u_lu.solve(F[self._Z])
-                self._set_u(x, v, du)
+                self._set_u(x, v, du, q)
+                self.dae.follow(x, v)
                 return x, v, z, F + self._Fu @ du
             guess = self._u_last if Y.shape[1] == 1 else np.repeat(self._u_last, Y.shape[1], 1)
             u = self._solve_u(t, x, v, z, guess)
             self._u_last = u[:, -1:]
+        self.dae.follow(x, v)
         return x, v, z, self.dae.forces(x, v, z, t)
 
     def accelerations(self, F: np.ndarray) -> np.ndarray:
@@ -283,21 +355,23 @@ class ReducedODE:
     def derivatives(self, t: np.ndarray, Y: np.ndarray) -> np.ndarray:
         """dY/dt at k instants (columns)."""
         x, v, z, F = self.complete(t, Y)
-        r = self.roles
+        w = v[self._S].copy()  # the rates of the first-order states
         diss, src = self.dae.powers(x, v, z, t)
         if self._alg_power:
-            # a source on an algebraic node works at that node's velocity, which complete()
-            # does not give: the derivative of its position along the motion (which does not
-            # depend on it), by a central difference
-            dY = self._motion_rates(t, Y, x, v, z, F, diss, src)
+            # a source on an algebraic node (or a member of a floating group) works at that
+            # node's velocity, which complete() does not give: the derivative of its position
+            # along the motion (which does not depend on it), by a central difference
+            dY = self._motion_rates(t, x, v, w, z, F, diss, src)
             h = 1e-6
             xp = self.complete(t + h, Y + h * dY)[0]
             xm = self.complete(t - h, Y - h * dY)[0]
-            v[r.algebraic] = (xp[r.algebraic] - xm[r.algebraic]) / (2 * h)
+            imp = self._implicit
+            v[imp] = (xp[imp] - xm[imp]) / (2 * h)
+            self.dae.follow(x, v)
             diss, src = self.dae.powers(x, v, z, t)
-        return self._motion_rates(t, Y, x, v, z, F, diss, src)
+        return self._motion_rates(t, x, v, w, z, F, diss, src)
 
-    def _motion_rates(self, t, Y, x, v, z, F, diss, src) -> np.ndarray:
+    def _motion_rates(self, t, x, v, w, z, F, diss, src) -> np.ndarray:
         r = self.roles
         if self.dae.prescribed:
             a = np.zeros_like(x)
@@ -308,7 +382,7 @@ class ReducedODE:
             [
                 v[r.inertial],
                 self.accelerations(F),
-                v[r.first_order],
+                w,
                 self.dae.state_rates(x, v, z, t),
                 diss[None, :],
                 src[None, :],
@@ -335,7 +409,8 @@ class ReducedODE:
         """Sparse Jacobian of :meth:`rhs` (energy quadratures get zero rows: nothing uses them).
 
         With u(y) the zero-mass unknowns, du/dy = -(dF_Z/du)^-1 dF_Z/dy (implicit function
-        theorem); node motion is then x = Px y + Eu_x u, v = Pv y + Eu_v u.
+        theorem); node motion is then x = Px y + Eu_x u, v = Pv y + Eu_v u (no balance depends
+        on the velocity of a floating group as a whole, which v leaves out).
         """
         if self._jac_const is not None:
             return self._jac_const
@@ -352,7 +427,7 @@ class ReducedODE:
         else:
             X, V = self._Px, self._Pv
         dF = (jx @ X + jv @ V).tocsr()
-        J = sp.vstack([V[r.inertial], self._minv(dF[r.inertial]), V[r.first_order]])
+        J = sp.vstack([V[r.inertial], self._minv(dF[r.inertial]), V[self._S]])
         n_rest = self.layout.size - self.n_motion
         J = sp.bmat([[J, None], [None, sp.csr_matrix((n_rest, n_rest))]]).tocsr()
         if self.linear:
@@ -363,9 +438,10 @@ class ReducedODE:
     def motion(self, t: np.ndarray, Y: np.ndarray, h: float = 1e-6):
         """(x, v, a, z) of every node at the k instants ``t`` with states ``Y`` (n_y, k).
 
-        Velocities of algebraic nodes and accelerations of zero-mass nodes are derivatives along
-        the trajectory, by a central difference over ``t +/- h`` with ``Y +/- h Y'`` (the path's
-        second-order terms cancel, so the error is O(h^2)).
+        Velocities of algebraic nodes and of floating groups' members, and accelerations of
+        zero-mass nodes, are derivatives along the trajectory, by a central difference over
+        ``t +/- h`` with ``Y +/- h Y'`` (the path's second-order terms cancel, so the error is
+        O(h^2)).  Linked nodes move with their masters.
         """
         x, v, z, F = self.complete(t, Y)
         a = np.zeros_like(x)
@@ -378,19 +454,20 @@ class ReducedODE:
             f = self.derivatives(t, Y)
             vp = self._velocity(t + h, Y + h * f, h)
             vm = self._velocity(t - h, Y - h * f, h)
-            if self.n0:
-                v[r.algebraic] = self._velocity(t, Y, h)[r.algebraic]
+            if len(self._implicit):
+                v[self._implicit] = self._velocity(t, Y, h)[self._implicit]
             a[self._Z] = (vp[self._Z] - vm[self._Z]) / (2 * h)
+        self.dae.follow(x, v, a)
         return x, v, a, z
 
     def _velocity(self, t, Y, h):
         x, v, _, _ = self.complete(t, Y)
-        if self.n0:
+        if len(self._implicit):
             f = self.derivatives(t, Y)
-            alg = self.roles.algebraic
+            imp = self._implicit
             xp = self.complete(t + h, Y + h * f)[0]
             xm = self.complete(t - h, Y - h * f)[0]
-            v[alg] = (xp[alg] - xm[alg]) / (2 * h)
+            v[imp] = (xp[imp] - xm[imp]) / (2 * h)
         return v
 
 
@@ -409,18 +486,23 @@ def _factor_mass(dae: DAE, inertial: np.ndarray, M_II: sp.csc_matrix):
         ) from None
 
 
-def _check_algebraic_attachments(dae: DAE, roles: Roles) -> bool:
-    """Refuse internal-state elements on algebraic nodes (their rates need the node's velocity,
-    which the reduction eliminates); say whether a source works on one, or an element whose
-    power is not that of a plain spring (a yielding spring dissipates at the node's
-    velocity): see derivatives."""
+def _check_algebraic_attachments(dae: DAE, roles: Roles, implicit: np.ndarray) -> bool:
+    """Refuse internal-state elements on the ``implicit`` nodes, whose velocity the reduction
+    eliminates (algebraic nodes, and members of floating groups as a whole): their rates need
+    it.  Say whether
+    a source works on one, or an element whose power is not that of a plain spring or damper (a
+    yielding spring dissipates at the node's velocity): see derivatives."""
     from netsim.elements.base import Element, TwoNodeElement
 
     algebraic = np.zeros(dae.n_nodes, dtype=bool)
-    algebraic[roles.algebraic] = True
+    algebraic[implicit] = True
     power = False
     for g in dae.groups:
-        touch = algebraic[g.nodes].any(axis=1)
+        # an element within one floating group sees only its members' relative motion, which
+        # the reduction carries
+        group = roles.root_of[g.nodes]
+        inside = (group[:, :1] >= 0) & np.all(group == group[:, :1], axis=1)
+        touch = algebraic[g.nodes].any(axis=1) & ~inside
         if not touch.any():
             continue
         if g.n_states:
@@ -428,8 +510,9 @@ def _check_algebraic_attachments(dae: DAE, roles: Roles) -> bool:
             nodes = [dae.node_names[i] for i in g.nodes[k] if algebraic[i]]
             raise ReductionError(
                 f"element '{g.names[k]}' ({g.type_name}) has internal states and joins "
-                f"zero-mass node(s) {quoted(nodes)} that only springs hold, whose velocity the "
-                "reduction eliminates: give the node a small mass, or a damper",
+                f"zero-mass node(s) {quoted(nodes)} whose velocity the reduction eliminates "
+                "(only springs hold them, or dampers that join only zero-mass nodes): give the "
+                "node a small mass, or a damper to a mass or a fixed node",
                 nodes,
             )
         cls = type(g)
@@ -440,6 +523,25 @@ def _check_algebraic_attachments(dae: DAE, roles: Roles) -> bool:
             not in (Element.dissipated_power, TwoNodeElement.dissipated_power)
         )
     return power
+
+
+def _confirm_groups(dae: DAE, roles: Roles, z0: np.ndarray) -> Roles:
+    """Keep the floating groups whose rate elements see only relative velocities, as every
+    two-node element does: the balances' Jacobian dF/dv sums to zero over each group's columns
+    (at the initial state).  A group that fails (an element type whose law depends on absolute
+    velocities) is plain first-order."""
+    x = dae.x0[:, None].copy()
+    v = np.where(dae.fixed, 0.0, dae.v0)[:, None]
+    _, jv = dae.jacobians(x, v, z0[:, None], np.zeros(1))
+    jv = sp.csr_matrix(jv)
+    failed = []
+    for root in roles.roots:
+        members = np.flatnonzero(roles.root_of == root)
+        cols = jv[:, members]
+        common = np.abs(np.asarray(cols.sum(axis=1))).max()
+        if common > 1e-12 * max(abs(cols).max(), 1e-300):
+            failed.append(root)
+    return roles.without_groups(failed) if failed else roles
 
 
 def reduce(dae: DAE) -> ReducedODE:

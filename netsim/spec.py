@@ -57,8 +57,9 @@ from yaml.constructor import SafeConstructor
 from yaml.resolver import Resolver
 
 from netsim import curves
+from netsim.assemble import check_links
 from netsim.elements import element_types
-from netsim.errors import NetsimError
+from netsim.errors import NetsimError, ReductionError
 from netsim.network import Network
 from netsim.solve import METHODS
 from netsim.units import shorten, split_quantity, to_si
@@ -528,6 +529,10 @@ class Model:
                 net.add(name, cls, *ports, **params)
             except NetsimError as exc:
                 raise NetsimError(exc.message, self.where("elements", name)) from None
+        try:
+            check_links(net)
+        except ReductionError as exc:  # a rigid link that cannot be contracted
+            raise exc.located(self.where(*exc.key_path)) from None
         return net
 
     def run_settings(

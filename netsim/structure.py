@@ -5,18 +5,28 @@ and its mass matrix; no numbers of the laws are evaluated here.  Every free node
 
 * **inertial** (mass-matrix row non-zero): position and velocity are states;
 * **first-order** zero-mass node (a rate-dependent element such as a damper is attached): its
-  position is a state, its balance gives its velocity (the joint of the Maxwell model);
+  position is a state, its balance gives its velocity (the joint of the Maxwell model).
+  First-order nodes that rate-dependent elements join only to one another (no such element
+  leads from them to a mass, a fixed or a prescribed node: spring, joint, damper, joint, spring)
+  form a *floating group*.  The rate elements see only the members' relative velocities, so
+  the sum of the group's balances holds no velocity: it is a position constraint.  One member,
+  the group's *root* (its first node with ``x0`` given, else its first node in model order),
+  has an algebraic position, found from the balances; the others' positions relative to the
+  root are states, and their relative velocities come from their balances (a mixed first-order
+  and algebraic reduction);
 * **algebraic** zero-mass node (only deflection-dependent elements): its balance gives its
   position (two springs in series act as one);
 * **parked** zero-mass node: in the present modes of the elements nothing acts on it (every
-  element it joins is an open contact, say), so it stays where it is until one closes.
+  element it joins is an open contact, say), so it stays where it is until one closes;
+* **linked** node: a rigid link joins it to another node, whose motion it follows (see
+  :mod:`netsim.assemble`); it has no unknown of its own.
 
 Networks whose balances cannot determine their unknowns are refused with the nodes named.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -28,17 +38,36 @@ from netsim.errors import ReductionError
 
 @dataclass(frozen=True)
 class Roles:
-    """Node indices by role (see the module docstring)."""
+    """Node indices by role (see the module docstring).
+
+    ``roots``: the root of every floating group (first-order nodes too); ``root_of`` (n_nodes,):
+    for every member of a floating group its root (a root its own), -1 for other nodes.
+    """
 
     inertial: np.ndarray
     first_order: np.ndarray
     algebraic: np.ndarray
     fixed: np.ndarray
     parked: np.ndarray
+    roots: np.ndarray
+    root_of: np.ndarray
+    linked: np.ndarray
 
     @property
     def zero_mass(self) -> np.ndarray:
         return np.concatenate([self.first_order, self.algebraic])
+
+    @property
+    def first_order_states(self) -> np.ndarray:
+        """The first-order nodes whose position (relative to their root, in a floating group)
+        is a state: all but the roots."""
+        return self.first_order[self.root_of[self.first_order] != self.first_order]
+
+    def without_groups(self, roots) -> Roles:
+        """These roles with the floating groups of ``roots`` dissolved (plain first-order)."""
+        root_of = self.root_of.copy()
+        root_of[np.isin(root_of, roots)] = -1
+        return replace(self, roots=np.setdiff1d(self.roots, roots), root_of=root_of)
 
 
 def classify(dae: DAE, park: bool = False) -> Roles:
@@ -47,7 +76,10 @@ def classify(dae: DAE, park: bool = False) -> Roles:
     ``park``: zero-mass nodes that nothing acts on in the present modes (no active element, or
     only a subnetwork of zero-mass nodes without anchor) are parked instead of refused.
     """
-    free = ~dae.fixed
+    linked = np.zeros(dae.n_nodes, dtype=bool)
+    if dae.links is not None:
+        linked[dae.links.slaves] = True
+    free = ~dae.fixed & ~linked
     has_inertia = dae.M.diagonal() > 0
     damped = dae.depends_v.diagonal().astype(bool)
     idx = np.arange(dae.n_nodes)
@@ -55,13 +87,40 @@ def classify(dae: DAE, park: bool = False) -> Roles:
     if park:
         parked[_unanchored(dae, free & ~has_inertia, has_inertia | dae.fixed)] = True
     free = free & ~parked
+    first = free & ~has_inertia & damped
+    root_of = _floating_groups(dae, first)
     return Roles(
         inertial=idx[free & has_inertia],
-        first_order=idx[free & ~has_inertia & damped],
+        first_order=idx[first],
         algebraic=idx[free & ~has_inertia & ~damped],
         fixed=idx[dae.fixed],
         parked=idx[parked],
+        roots=np.flatnonzero(root_of == idx),
+        root_of=root_of,
+        linked=idx[linked],
     )
+
+
+def _floating_groups(dae: DAE, first: np.ndarray) -> np.ndarray:
+    """``root_of`` (see Roles) of the floating groups among the first-order nodes ``first``
+    (bool): components of the graph of rate dependencies between them, of two nodes or more,
+    with no rate dependency on any other node (a node alone is held by its own rate element)."""
+    n = dae.n_nodes
+    root_of = np.full(n, -1)
+    fo = np.flatnonzero(first)
+    if len(fo) < 2:
+        return root_of
+    dv = dae.depends_v[fo]
+    n_comp, label = csgraph.connected_components(dv[:, fo], directed=False)
+    outside = np.asarray(dv[:, ~first].sum(axis=1)).ravel() > 0
+    anchored = np.zeros(n_comp, dtype=bool)
+    anchored[label[outside]] = True
+    floating = ~anchored & (np.bincount(label, minlength=n_comp) > 1)
+    for comp in np.flatnonzero(floating):
+        members = fo[label == comp]
+        given = members[dae.x0_given[members]]
+        root_of[members] = given[0] if len(given) else members[0]
+    return root_of
 
 
 def _coupling(dae: DAE) -> sp.csr_matrix:
@@ -108,10 +167,11 @@ def check_structure(dae: DAE, roles: Roles) -> None:
     anchored = np.zeros(n_comp, dtype=bool)
     anchored[label[roles.inertial]] = True
     anchored[label[roles.fixed]] = True
-    parked = np.zeros(n, dtype=bool)
-    parked[roles.parked] = True
+    skip = np.zeros(n, dtype=bool)  # parked and linked nodes are no part of the question
+    skip[roles.parked] = True
+    skip[roles.linked] = True
     for comp in range(n_comp):
-        members = np.flatnonzero((label == comp) & ~parked)
+        members = np.flatnonzero((label == comp) & ~skip)
         if not anchored[comp] and len(members):
             names = names_of(dae, members)
             raise ReductionError(
@@ -121,13 +181,27 @@ def check_structure(dae: DAE, roles: Roles) -> None:
             )
     if len(Z) == 0:
         return
-    # Bipartite incidence: rows = balances of zero-mass nodes, columns = their unknowns.
-    col_of = np.full(n, -1)
-    col_of[roles.first_order] = np.arange(len(roles.first_order))
-    col_of[roles.algebraic] = len(roles.first_order) + np.arange(len(roles.algebraic))
+    # Bipartite incidence: rows = balances of zero-mass nodes, columns = their unknowns (the
+    # velocities of first-order states, the positions of roots, which move their whole group,
+    # and of algebraic nodes).
+    members = np.flatnonzero(roles.root_of >= 0)
+    group = sp.csr_matrix(
+        (
+            np.ones(len(members)),
+            (members, np.searchsorted(roles.roots, roles.root_of[members])),
+        ),
+        shape=(n, len(roles.roots)),
+    )
     inc = (
-        sp.hstack([dae.depends_v[Z][:, roles.first_order], dae.depends_x[Z][:, roles.algebraic]])
+        sp.hstack(
+            [
+                dae.depends_v[Z][:, roles.first_order_states],
+                dae.depends_x[Z].astype(float) @ group,
+                dae.depends_x[Z][:, roles.algebraic],
+            ]
+        )
         .tocsr()
+        .astype(bool)
         .astype(np.int8)
     )
     match = csgraph.maximum_bipartite_matching(inc, perm_type="column")

@@ -90,7 +90,13 @@ def matrices(spec: Spec):
 def reference(spec: Spec, times: np.ndarray):
     """Positions (n_free, len(times)) and velocities of every free node, and the energy
     dissipated by then (E0 - kinetic - stored), by the test's own elimination and expm.
-    None when the zero-mass balances are singular (netsim must refuse those)."""
+    None when the zero-mass balances are singular (netsim must refuse those).
+
+    Damped zero-mass nodes d obey ``C_dd v_d + C_dm v_m + Keff_d x_rest = 0``.  Where C_dd is
+    singular (dampers joining only zero-mass nodes), its null space N (from an SVD; C_dd is
+    symmetric) splits the balances: ``N^T`` of them hold no velocity (N^T C_dm = 0: no damper
+    leads from those combinations to a mass), so they fix the positions ``b`` in
+    ``x_d = W a + N b``, and the rest give the rates of ``a`` (W spans the range of C_dd)."""
     M, C, K = matrices(spec)
     nm = len(spec.masses)
     n = M.shape[0]
@@ -113,36 +119,58 @@ def reference(spec: Spec, times: np.ndarray):
     P[alg] = Xa
     Keff = K @ P  # forces from x_rest (rows: all nodes)
     nd = len(damped)
-    # damped zero-mass nodes: C_d,m v_m + C_dd v_d + Keff_d x_rest = 0
     Cdd = C[np.ix_(damped, damped)]
-    if nd and np.linalg.cond(Cdd) > 1e12:
-        return None
-    # state s = [x_m, x_d, v_m]
-    ns = 2 * nm + nd
-    A = np.zeros((ns, ns))
-    # v_d = -Cdd^-1 (C_dm v_m + Keff_d x_rest)
-    if nd:
-        Vd_x = -np.linalg.solve(Cdd, Keff[damped])
-        Vd_v = -np.linalg.solve(Cdd, C[np.ix_(damped, m_idx)])
+    Cdm = C[np.ix_(damped, m_idx)]
+    U, sv, _ = np.linalg.svd(Cdd) if nd else (np.zeros((0, 0)), np.zeros(0), None)
+    rank = int(np.sum(sv > 1e-12 * max(sv.max(initial=0.0), 1e-300)))
+    W, N = U[:, :rank], U[:, rank:]
+    if nd and np.abs(N.T @ Cdm).max(initial=0.0) > 1e-9 * max(np.abs(Cdm).max(initial=0.0), 1):
+        return None  # a velocity constraint on the masses: not a network netsim reduces
+    # x_rest = R [x_m, a] + Rb b; the constraints N^T Keff_d x_rest = 0 give b = B [x_m, a]
+    na = rank
+    R = np.zeros((nm + nd, nm + na))
+    R[:nm, :nm] = np.eye(nm)
+    R[nm:, nm:] = W
+    Rb = np.vstack([np.zeros((nm, nd - rank)), N])
+    if nd - rank:
+        Kc = N.T @ Keff[damped] @ Rb
+        if np.linalg.cond(Kc) > 1e12:
+            return None
+        B = -np.linalg.solve(Kc, N.T @ Keff[damped] @ R)
     else:
-        Vd_x, Vd_v = np.zeros((0, nm + nd)), np.zeros((0, nm))
-    A[:nm, nm + nd :] = np.eye(nm)  # x_m' = v_m
-    A[nm : nm + nd, : nm + nd] = Vd_x
-    A[nm : nm + nd, nm + nd :] = Vd_v
+        B = np.zeros((0, nm + na))
+    Xr = R + Rb @ B  # x_rest from the reduced positions r = [x_m, a]
+    # a' = -(W^T Cdd W)^-1 (W^T Cdm v_m + W^T Keff_d x_rest)
+    Cw = W.T @ Cdd @ W
+    if na:
+        A_x = -np.linalg.solve(Cw, W.T @ Keff[damped] @ Xr)
+        A_v = -np.linalg.solve(Cw, W.T @ Cdm)
+    else:
+        A_x, A_v = np.zeros((0, nm + na)), np.zeros((0, nm))
+    # v_d = W a' + N b', b' = B [v_m, a'] (C_dd N = 0 and C_md N = 0: only W a' is damped)
+    Bm, Ba = B[:, :nm], B[:, nm:]
+    Vd_x = W @ A_x + N @ (Ba @ A_x)
+    Vd_v = W @ A_v + N @ (Bm + Ba @ A_v)
+    # state s = [x_m, a, v_m]
+    ns = 2 * nm + na
+    A = np.zeros((ns, ns))
+    A[:nm, nm + na :] = np.eye(nm)  # x_m' = v_m
+    A[nm : nm + na, : nm + na] = A_x
+    A[nm : nm + na, nm + na :] = A_v
     # M a_m = -(Keff_m x_rest + C_mm v_m + C_md v_d)
     Cmd = C[np.ix_(m_idx, damped)]
-    Fx = -(Keff[m_idx] + Cmd @ Vd_x)
+    Fx = -(Keff[m_idx] @ Xr + Cmd @ Vd_x)
     Fv = -(C[np.ix_(m_idx, m_idx)] + Cmd @ Vd_v)
     minv = 1.0 / np.diag(M)[m_idx]
-    A[nm + nd :, : nm + nd] = minv[:, None] * Fx
-    A[nm + nd :, nm + nd :] = minv[:, None] * Fv
-    s0 = np.concatenate([np.zeros(nm + nd), spec.v0])
+    A[nm + na :, : nm + na] = minv[:, None] * Fx
+    A[nm + na :, nm + na :] = minv[:, None] * Fv
+    s0 = np.concatenate([np.zeros(nm + na), spec.v0])
     S = np.column_stack([scipy.linalg.expm(A * t) @ s0 for t in times])
-    X = P @ S[: nm + nd]
+    X = P @ Xr @ S[: nm + na]
     V = np.zeros_like(X)
-    V[m_idx] = S[nm + nd :]
+    V[m_idx] = S[nm + na :]
     if nd:
-        V[damped] = Vd_x @ S[: nm + nd] + Vd_v @ S[nm + nd :]
+        V[damped] = Vd_x @ S[: nm + na] + Vd_v @ S[nm + na :]
     masses = np.asarray(spec.masses)
     kinetic = 0.5 * np.sum(masses[:, None] * V[m_idx] ** 2, axis=0)
     stored = 0.5 * np.sum(X * (K @ X), axis=0)

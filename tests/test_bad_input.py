@@ -111,13 +111,27 @@ def test_bad_model_file(tmp_path, capsys, old, new, expected):
 
 
 def test_singular_zero_mass_balances_name_nodes(tmp_path, capsys):
+    # j0 between a spring from the car and an open elastic gap to the pole: its balance holds
+    # no velocity while the gap is open
+    text = GOOD.replace("  joint: {}", "  joint: {}\n  j0: {}").replace(
+        "simulate:",
+        "  front: {type: spring, from: car, to: j0, k: 1e5}\n"
+        "  gap: {type: elastic-gap, from: j0, to: pole, k: 1e5, c: 1e3, gap: 5 cm}\nsimulate:",
+    )
+    err = run_bad(tmp_path, capsys, text)
+    assert "singular" in err and "'j0'" in err
+
+
+def test_two_massless_joints_between_springs_and_a_damper_simulate(tmp_path):
+    """Refused as singular before issue 10: car -k- j0 -c- joint -k- pole now reduces."""
     text = (
         GOOD.replace("  joint: {}", "  joint: {}\n  j0: {}")
         .replace("from: car, to: joint", "from: j0, to: joint")
         .replace("simulate:", "  front: {type: spring, from: car, to: j0, k: 1e5}\nsimulate:")
     )
-    err = run_bad(tmp_path, capsys, text)
-    assert "singular" in err and "'joint'" in err and "'j0'" in err
+    path = tmp_path / "model.yaml"
+    path.write_text(text)
+    assert main(["simulate", str(path)]) == 0
 
 
 def test_unreducible_network_names_nodes(tmp_path, capsys):

@@ -24,8 +24,11 @@ def test_declared_outputs_are_columns_and_the_balance_closes(name):
     params = {p.name: value(p) for p in cls.parameters if p.default is None or p.kind != "number"}
     net = netsim.Network("contract").mass("car", 873.0, v0=9.86).fixed("pole")
     nodes = ("car",) if len(cls.ports) == 1 else ("car", "pole")
+    if name == "rigid-link":  # the car would be held by the pole: link it to a body instead
+        net.mass("body", 100.0)
+        nodes = ("car", "body")
     net.add("e", name, *nodes, **params)
-    if len(cls.ports) == 1:  # a source alone does not stop the car
+    if len(cls.ports) == 1 or name == "rigid-link":  # nothing else stops the car
         net.spring("s", "car", "pole", k=4e5)
     res = netsim.simulate(net, 0.2, dt=1e-4)
     declared = [o.name for o in cls.declared_outputs]

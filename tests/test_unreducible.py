@@ -53,21 +53,22 @@ def test_floating_subnetwork_without_mass_or_fixed_node():
     assert sorted(err.value.nodes) == ["a", "b", "c"]
 
 
-def test_dampers_between_zero_mass_nodes_only_are_singular():
-    """car -k1- j1 -c- j2 -k2- pole: j1, j2 both first-order, their velocities undetermined."""
+def test_balances_that_really_are_singular_are_refused_naming_the_nodes():
+    """car -k- j0 -gap- pole, the elastic gap open: j0 is first-order (the gap damps), but in
+    this state its balance has no velocity term (the gap acts only in contact), so it cannot
+    give j0's velocity.  (car -k1- j1 -c- j2 -k2- pole, refused before issue 10, reduces: see
+    test_mixed_reduction.py.)"""
     net = (
         Network()
         .mass("car", 873, v0=9.86)
-        .node("j1")
-        .node("j2")
+        .node("j0")
         .fixed("pole")
-        .spring("k1", "car", "j1", 1e5)
-        .damper("c", "j1", "j2", 1e3)
-        .spring("k2", "j2", "pole", 1e5)
+        .spring("k", "car", "j0", 1e5)
+        .add("g", "elastic-gap", "j0", "pole", k=1e5, c=1e3, gap=0.05)
     )
     with pytest.raises(ReductionError, match="singular") as err:
         reduce(net)
-    assert sorted(err.value.nodes) == ["j1", "j2"]
+    assert err.value.nodes == ["j0"]
 
 
 def test_inconsistent_initial_velocity_of_zero_mass_node():

@@ -1,6 +1,13 @@
 """Element types.  Importing this package registers the built-in ones."""
 
-from netsim.elements import contact, crush, linear, nonlinear, sources  # noqa: F401  (registration)
+from netsim.elements import (  # noqa: F401  (registration)
+    contact,
+    crush,
+    linear,
+    nonlinear,
+    rigid,
+    sources,
+)
 from netsim.elements.base import (
     Element,
     Parameter,
