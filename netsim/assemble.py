@@ -165,8 +165,8 @@ class DAE:
         slave = np.zeros(self.n_nodes, dtype=bool)
         slave[L.slaves] = True
         for g in self.groups:
-            # only the following nodes' rows are summed; groups with internal states are
-            # refused on them (see _check_states), so the others need no states here
+            # only the following nodes' rows are summed; elements with internal states are
+            # refused on them (see _contract), so these groups need no states here
             if not g.n_states and slave[g.nodes].any():
                 side = side + g.node_forces(x, v, np.zeros((len(g), 0, x.shape[1])), t)
         for c in L.slaves[::-1]:  # children before parents: the sums of subtrees
@@ -313,11 +313,6 @@ def _structure(
     return build("x"), build("v")
 
 
-def _quoted(names: list[str], limit: int = 8) -> str:
-    shown = ", ".join(f"'{n}'" for n in names[:limit])
-    return shown + (f" and {len(names) - limit} more" if len(names) > limit else "")
-
-
 def _refuse(message: str, nodes: list[str], *key_path: str) -> ReductionError:
     """A ReductionError whose ``key_path`` (e.g. ``("elements", "link")``) tells a model file's
     reader where to locate it."""
@@ -336,6 +331,8 @@ def check_links(net: Network) -> None:
 def _contract(net: Network) -> tuple[Links, np.ndarray, np.ndarray] | None:
     """The rigid links of ``net`` contracted (None when it has none), with every node's initial
     position [m] and velocity [m/s] (a linked group's velocity on all its members)."""
+    from netsim.structure import quoted  # here: netsim.structure imports this module
+
     links = [el for el in net.elements.values() if issubclass(el.type, RigidLink)]
     if not links:
         return None
@@ -361,7 +358,7 @@ def _contract(net: Network) -> tuple[Links, np.ndarray, np.ndarray] | None:
             group = [names[i] for i in range(n) if find(i) == ra]
             raise _refuse(
                 f"rigid link '{el.name}' closes a loop of rigid links through nodes "
-                f"{_quoted(group)}: they are already held together, so the loop's forces are "
+                f"{quoted(group)}: they are already held together, so the loop's forces are "
                 f"undetermined; remove '{el.name}'",
                 group,
                 "elements",

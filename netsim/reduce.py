@@ -128,8 +128,7 @@ class ReducedODE:
         v = np.where(dae.fixed, 0.0, dae.v0)[:, None]
         v[self._Z] = 0.0
         t0 = np.zeros(1)
-        q0 = dae.x0[S]
-        q0[self._mem] -= dae.x0[r.root_of[self._mem_nodes]]
+        q0 = self._states_q(dae.x0)
         x[S, 0] = q0
         if nu:
             self._factor_u(x, v, z0[:, None], t0)
@@ -498,10 +497,10 @@ def _check_algebraic_attachments(dae: DAE, roles: Roles, implicit: np.ndarray) -
     algebraic[implicit] = True
     power = False
     for g in dae.groups:
-        # an element within one floating group sees only its members' relative motion, which
-        # the reduction carries
+        # an element between members of one floating group sees only their relative motion,
+        # which the reduction carries (a one-node element, a source, acts on the absolute one)
         group = roles.root_of[g.nodes]
-        inside = (group[:, :1] >= 0) & np.all(group == group[:, :1], axis=1)
+        inside = (group[:, 0] >= 0) & np.all(group == group[:, :1], axis=1) & (group.shape[1] > 1)
         touch = algebraic[g.nodes].any(axis=1) & ~inside
         if not touch.any():
             continue
@@ -534,14 +533,16 @@ def _confirm_groups(dae: DAE, roles: Roles, z0: np.ndarray) -> Roles:
     v = np.where(dae.fixed, 0.0, dae.v0)[:, None]
     _, jv = dae.jacobians(x, v, z0[:, None], np.zeros(1))
     jv = sp.csr_matrix(jv)
-    failed = []
-    for root in roles.roots:
-        members = np.flatnonzero(roles.root_of == root)
-        cols = jv[:, members]
-        common = np.abs(np.asarray(cols.sum(axis=1))).max()
-        if common > 1e-12 * max(abs(cols).max(), 1e-300):
-            failed.append(root)
-    return roles.without_groups(failed) if failed else roles
+    members = np.flatnonzero(roles.root_of >= 0)
+    G = sp.csr_matrix(
+        (np.ones(len(members)), (members, np.searchsorted(roles.roots, roles.root_of[members]))),
+        shape=(dae.n_nodes, len(roles.roots)),
+    )
+    # per group: the largest row sum over its columns, against the size of their entries
+    common = abs(jv @ G).max(axis=0).toarray().ravel()
+    scale = (abs(jv) @ G).max(axis=0).toarray().ravel()
+    failed = roles.roots[common > 1e-12 * np.maximum(scale, 1e-300)]
+    return roles.without_groups(failed) if len(failed) else roles
 
 
 def reduce(dae: DAE) -> ReducedODE:

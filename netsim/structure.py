@@ -116,10 +116,15 @@ def _floating_groups(dae: DAE, first: np.ndarray) -> np.ndarray:
     anchored = np.zeros(n_comp, dtype=bool)
     anchored[label[outside]] = True
     floating = ~anchored & (np.bincount(label, minlength=n_comp) > 1)
-    for comp in np.flatnonzero(floating):
-        members = fo[label == comp]
-        given = members[dae.x0_given[members]]
-        root_of[members] = given[0] if len(given) else members[0]
+    inside = floating[label]
+    members, comp = fo[inside], label[inside]
+    # the root: the first member with x0 given, else the first member (fo is in node order)
+    order = np.lexsort((members, ~dae.x0_given[members], comp))
+    first = np.ones(len(order), dtype=bool)
+    first[1:] = comp[order[1:]] != comp[order[:-1]]
+    root = np.full(n_comp, -1)
+    root[comp[order[first]]] = members[order[first]]
+    root_of[members] = root[comp]
     return root_of
 
 

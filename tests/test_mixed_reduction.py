@@ -7,6 +7,7 @@ import pytest
 import scipy.linalg
 from random_networks import Spec, reference
 from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
 
 import netsim
 
@@ -178,3 +179,111 @@ def test_initial_values_of_a_floating_group_are_checked():
     bad.nodes["j2"].v0 = 3.0
     with pytest.raises(netsim.ReductionError, match="'j2': v0 = 3 m/s is inconsistent"):
         netsim.reduce(netsim.assemble(bad))
+
+
+def test_a_contact_that_closes_onto_the_chain_and_opens_again():
+    """car -contact (gap 2 cm)- j1 -c- j2 -k2- wall.  Open, j1 and j2 are a floating group that
+    nothing loads: they stay.  Closed, the chain is the example with the contact's k for k1
+    (shifted by the gap): the Maxwell form of hand_reduction, from x = gap, v = V0, e = 0.  It
+    opens where its force K (x - gap - e) falls through zero; then the car flies off at the
+    velocity it has.  Hand-written: expm and a root bracket."""
+    kc, gap = 1e6, 0.02
+    net = (
+        netsim.Network("contact-chain")
+        .mass("car", M, v0=V0)
+        .node("j1")
+        .node("j2")
+        .fixed("wall")
+        .add("contact", "contact", "car", "j1", k=kc, gap=gap)
+        .damper("c", "j1", "j2", C)
+        .spring("k2", "j2", "wall", K2)
+    )
+    res = netsim.simulate(net, 0.2, dt=1e-3)
+    assert [tr.new for tr in res.transitions] == ["closed", "open"]
+    t_close = gap / V0
+    K = kc * K2 / (kc + K2)
+    A = np.array([[0.0, 1.0, 0.0], [-K / M, 0.0, K / M], [K / C, 0.0, -K / C]])
+
+    def state(tau):  # (x - gap, v, e) a time tau after the contact closes
+        return scipy.linalg.expm(A * tau) @ [0.0, V0, 0.0]
+
+    def force(tau):
+        s = state(tau)
+        return K * (s[0] - s[2])
+
+    taus = np.linspace(1e-6, 0.2, 2001)
+    first = np.flatnonzero(np.array([force(tau) for tau in taus]) < 0)[0]
+    tau_open = brentq(force, taus[first - 1], taus[first], xtol=1e-15)
+    t_open = t_close + tau_open
+    assert res.transitions[0].time == pytest.approx(t_close, rel=1e-9)
+    assert res.transitions[1].time == pytest.approx(t_open, rel=1e-9)
+    x_o, v_o, _ = state(tau_open)
+    after = res.t > t_open
+    assert np.allclose(res["car.v"][after], v_o, rtol=0, atol=1e-8 * V0)
+    want = x_o + gap + v_o * (res.t[after] - t_open)
+    assert np.allclose(res["car.x"][after], want, rtol=0, atol=1e-9)
+    during = (res.t > t_close) & (res.t < t_open)
+    s = np.column_stack([state(tau) for tau in res.t[during] - t_close])
+    assert np.allclose(res["car.x"][during], s[0] + gap, rtol=0, atol=1e-9)
+    assert np.allclose(res["j2.x"][during], K * (s[0] - s[2]) / K2, rtol=0, atol=1e-9)
+    assert res.energy_balance_error < 1e-9
+
+
+class _SkyHook(netsim.Element):
+    """A damper from its one node to the ground: F = -c v [N] (c = 1e4 N s/m).  Its force
+    depends on the node's absolute velocity, unlike any two-node element's."""
+
+    type_name = "test-skyhook"
+    ports = ("node",)
+    rate_dependent = True
+
+    def node_forces(self, x, v, z, t):
+        out = np.zeros_like(x)
+        out[self.nodes[:, 0]] = -1e4 * v[self.nodes[:, 0]]
+        return out
+
+    def jacobians(self, x, v, z, t):
+        jv = np.zeros((self.n_nodes, self.n_nodes))
+        jv[self.nodes[:, 0], self.nodes[:, 0]] = -1e4
+        return np.zeros_like(jv), jv
+
+    def dissipated_power(self, x, v, z, t):
+        return np.sum(1e4 * v[self.nodes[:, 0]] ** 2, axis=0)
+
+
+def test_a_group_held_by_an_absolute_damper_is_no_floating_group():
+    """A one-port damper to the ground on j2 holds the group's common motion: its rate
+    Jacobian does not sum to zero over the group, so j1 and j2 stay plain first-order (with a
+    regular damping matrix), and the run matches the test's own elimination: the damping
+    matrix C of (j1, j2), and (v_j1, v_j2) = C^-1 (the springs' forces on them)."""
+    net = example().add("sky", _SkyHook, "j2")
+    ode = netsim.reduce(netsim.assemble(net))
+    assert len(ode.roles.roots) == 0 and ode.layout.n_first_order == 2
+    res = netsim.simulate(net, 0.2, dt=1e-3)
+    Cj = np.array([[C, -C], [-C, C + 1e4]])
+    # s = (x, v, x1, x2): m v' = -k1 (x - x1); C (x1', x2') = (k1 (x - x1), -k2 x2)
+    A = np.zeros((4, 4))
+    A[0, 1] = 1.0
+    A[1, 0], A[1, 2] = -K1 / M, K1 / M
+    F = np.array([[K1, 0.0, -K1, 0.0], [0.0, 0.0, 0.0, -K2]])
+    A[2:] = np.linalg.solve(Cj, F)
+    S = np.column_stack([scipy.linalg.expm(A * tk) @ [0.0, V0, 0.0, 0.0] for tk in res.t])
+    for i, key in enumerate(["car.x", "car.v", "j1.x", "j2.x"]):
+        assert np.max(np.abs(res[key] - S[i])) <= 1e-9 * np.max(np.abs(S[i])), key
+    assert res.energy_balance_error < 1e-9
+
+
+def test_a_force_on_a_member_of_a_floating_group_works_at_its_true_velocity():
+    """A constant push of 20 kN on j2: its work is F times j2's velocity, which the reduction
+    does not carry (j2 holds its position relative to j1).  The time-stepper's energy account,
+    which integrates that power along the run, closes, and its motion is the exact path's."""
+    net = example().force("push", "j2", 2e4)
+    ex = netsim.simulate(net, 0.2, dt=1e-3)
+    ls = netsim.simulate(net, 0.2, dt=1e-3, method="LSODA", rtol=1e-11, atol=1e-14)
+    assert ex.info["method"] == "exact" and ls.info["method"] == "LSODA"
+    assert ls.energy_balance_error < 1e-8
+    assert np.max(np.abs(ls.energy["source_work"] - ex.energy["source_work"])) <= 1e-7 * np.max(
+        np.abs(ex.energy["source_work"])
+    )
+    for key in ("car.x", "j1.x", "j2.x", "j2.v"):
+        assert np.max(np.abs(ls[key] - ex[key])) <= 1e-7 * np.max(np.abs(ex[key])), key
