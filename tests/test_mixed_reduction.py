@@ -91,26 +91,29 @@ def test_the_layout_of_a_floating_group():
 
 
 def _random_chain(rng) -> Spec:
-    """A mass on a chain of 2-4 zero-mass joints to the wall, now and then a second mass on
-    the chain; each link a spring, a damper or both, one damper alone between two joints."""
+    """A mass on a chain of 2-4 zero-mass joints to the wall, each link a spring, a damper or
+    both, but a spring at either end and a damper alone between two joints: so the joints that
+    dampers join to it float.  Now and then a second mass hangs from a joint by a spring and
+    from the wall by a spring and a damper."""
     n_joints = int(rng.integers(2, 5))
     kinds = list(rng.choice(["spring", "damper", "both"], size=n_joints + 1))
-    kinds[int(rng.integers(1, n_joints))] = "damper"  # between two joints
-    kinds[0 if kinds[0] == "damper" else -1] = "spring"  # something holds the chain's position
+    kinds[0] = kinds[-1] = "spring"
+    kinds[int(rng.integers(1, n_joints))] = "damper"
     masses, v0 = [float(rng.uniform(200, 1500))], [V0]
     if rng.random() < 0.5:
         masses.append(float(rng.uniform(5, 50)))
         v0.append(0.0)
     # node indices of random_networks.Spec: masses first, then joints; -1 is the wall
     chain = [0] + [len(masses) + i for i in range(n_joints)] + [-1]
+    links = list(zip(kinds, chain[:-1], chain[1:]))
     if len(masses) == 2:
-        chain.insert(int(rng.integers(2, n_joints + 1)), 1)
-        kinds.insert(int(rng.integers(1, n_joints + 1)), "spring")
+        joint = int(rng.choice(chain[1:-1]))
+        links += [("spring", 1, joint), ("both", 1, -1)]
     elements = []
-    for k, kind in enumerate(kinds):
+    for kind, a, b in links:
         for part in ["spring", "damper"] if kind == "both" else [kind]:
             value = 10 ** rng.uniform(4.5, 6) if part == "spring" else 10 ** rng.uniform(2.5, 4)
-            elements.append((part, chain[k], chain[k + 1], float(value)))
+            elements.append((part, a, b, float(value)))
     return Spec(masses, v0, n_joints, elements)
 
 
@@ -119,6 +122,7 @@ def test_random_mixed_chains_match_an_independent_elimination(seed):
     """Against random_networks.reference: the test suite's own elimination (an SVD of the
     joints' damping matrix splits off the position constraints) and expm."""
     spec = _random_chain(np.random.default_rng(seed))
+    assert len(netsim.reduce(netsim.assemble(spec.network())).roles.roots) >= 1
     t = np.linspace(0.0, 0.2, 101)
     res = netsim.simulate(spec.network(), t[-1], t_eval=t)
     ref = reference(spec, t)
