@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from netsim.curves import CurveError, key_path, read_curve
+from netsim.curves import CurveError, form_of, key_path, read_curve
 from netsim.elements import element_type
 from netsim.elements.base import Element
 from netsim.errors import NetsimError
@@ -203,9 +203,10 @@ class Network:
 def check_params(name: str, cls: type[Element], given: dict[str, Any]) -> dict[str, Any]:
     """Complete ``given`` with defaults and check names and bounds; return the SI values.
 
-    A ``kind="curve"`` parameter takes a mapping ``{deflection: [...], force: [...]}`` or
-    ``{file: PATH}`` (relative to the working directory), an array-like (2, n) or a pair
-    ``(deflections, forces)`` in SI, and becomes a float array (2, n) (:mod:`netsim.curves`).
+    A ``kind="curve"`` parameter takes a mapping ``{deflection: [...], force: [...]}`` (a
+    force-rate table: ``{rate: [...], force: [...]}``) or ``{file: PATH}`` (relative to the
+    working directory), an array-like (2, n) or a pair ``(abscissae, forces)`` in SI, and
+    becomes a float array (2, n) (:mod:`netsim.curves`).
     """
     declared = {p.name: p for p in cls.parameters}
     extra = sorted(set(given) - set(declared))
@@ -227,7 +228,7 @@ def check_params(name: str, cls: type[Element], given: dict[str, Any]) -> dict[s
             )
         if par.kind == "curve":
             try:
-                value = read_curve(value)
+                value = read_curve(value, form=form_of(par))
             except CurveError as exc:
                 raise NetsimError(
                     f"element '{name}' ({cls.type_name}): {key_path((pname, *exc.path))}: "

@@ -79,17 +79,22 @@ Quantity = Annotated[
 Tolerance = Annotated[float, Field(gt=0, allow_inf_nan=False), BeforeValidator(_no_bool)]
 
 
-def _mapping(value: Any) -> Any:
-    # the forms and values are read by netsim.curves when the network is built, with the lines
-    if not isinstance(value, dict):
-        raise ValueError(
-            "a curve is a mapping: {deflection: [0 m, 0.1 m, ...], force: [0 N, 150 kN, ...]} "
-            f"or {{file: PATH}}, got {shorten(value)}"
-        )
-    return value
+@functools.cache
+def _table(form: curves.Form) -> Any:
+    """The field type of a table of ``form`` (:mod:`netsim.curves`): a mapping, whose forms and
+    values are read by netsim.curves when the network is built, with the lines."""
 
+    def mapping(value: Any) -> Any:
+        if not isinstance(value, dict):
+            raise ValueError(
+                f"a {form.noun} is a mapping: {form.example} or {{file: PATH}}, got "
+                f"{shorten(value)}"
+            )
+        return value
 
-Curve = Annotated[dict[str, Any], BeforeValidator(_mapping), WithJsonSchema(curves.JSON_SCHEMA)]
+    return Annotated[
+        dict[str, Any], BeforeValidator(mapping), WithJsonSchema(curves.json_schema(form))
+    ]
 
 
 class NodeSpec(BaseModel):
@@ -143,8 +148,9 @@ def _spec_models(types: tuple) -> dict[str, type[BaseModel]]:
         for p in cls.parameters:
             default = ... if p.default is None else p.default
             if p.kind == "curve":
-                desc = f"{p.description} [deflection m, force N]"
-                fields[p.name] = (Curve, Field(default, description=desc))
+                form = curves.form_of(p)
+                desc = f"{p.description} [{form.x} {form.unit}, force N]"
+                fields[p.name] = (_table(form), Field(default, description=desc))
                 continue
             desc = f"{p.description} [{p.unit or '-'}]"
             fields[p.name] = (Quantity, Field(default, description=desc))
@@ -458,11 +464,13 @@ class Model:
             return Path.cwd()
         return Path(self.source).parent
 
-    def curve(self, value: Any, *path: Any) -> np.ndarray:
-        """The curve ``value`` at key ``path`` as an array (2, n) in SI (see
+    def curve(
+        self, value: Any, *path: Any, form: curves.Form = curves.DEFLECTION
+    ) -> np.ndarray:
+        """The table ``value`` of ``form`` at key ``path`` as an array (2, n) in SI (see
         :mod:`netsim.curves`); errors name ``file:line elements.E.curve.force[2]``."""
         try:
-            return curves.read_curve(value, self.folder, self._si)
+            return curves.read_curve(value, self.folder, self._si, form)
         except curves.CurveError as exc:
             full = (*path, *exc.path)
             dotted = ".".join(map(str, full))
@@ -518,7 +526,8 @@ class Model:
             for p in cls.parameters:
                 raw = getattr(el, p.name)
                 if p.kind == "curve":
-                    params[p.name] = self.curve(raw, "elements", name, p.name)
+                    form = curves.form_of(p)
+                    params[p.name] = self.curve(raw, "elements", name, p.name, form=form)
                     continue
                 params[p.name] = self.quantity(raw, p.unit, "elements", name, p.name)
                 problem = p.check(params[p.name])
@@ -874,13 +883,13 @@ def from_network(net: Network, t_end: float, dt: float | None = None) -> Model:
     for el in net.elements.values():
         d = {"type": types[el.type]}
         d.update(dict(zip(el.type.ports, el.nodes)))
-        kinds = {p.name: p.kind for p in el.type.parameters}
+        tables = {p.name: curves.form_of(p) for p in el.type.parameters if p.kind == "curve"}
         for k, v in el.params.items():
             if callable(v):
                 raise NetsimError(
                     f"element '{el.name}': a function of time cannot be written to YAML"
                 )
-            d[k] = curves.to_mapping(v) if kinds.get(k) == "curve" else v
+            d[k] = curves.to_mapping(v, tables[k]) if k in tables else v
         elements[el.name] = d
     sim: dict[str, Any] = {"t_end": t_end}
     if dt is not None:

@@ -10,7 +10,13 @@ from netsim.elements import element_types
 BUILT_IN = {n: c for n, c in element_types().items() if c.__module__.startswith("netsim.")}
 
 
+# dimensionless parameters with a bounded range: a coefficient of restitution, an exponent
+BOUNDED = {"e": 0.5, "p": 1.5}
+
+
 def value(p):
+    if p.name in BOUNDED:
+        return BOUNDED[p.name]
     if p.kind == "curve":
         return ([0.0, 1.0], [0.0, 4e5])
     if p.kind == "function" or p.name == "F":

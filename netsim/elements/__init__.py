@@ -1,6 +1,15 @@
 """Element types.  Importing this package registers the built-in ones."""
 
-from netsim.elements import contact, crush, linear, nonlinear, sources  # noqa: F401  (registration)
+from netsim.elements import (  # noqa: F401  (registration)
+    contact,
+    crush,
+    dampers,
+    hysteresis,
+    impact,
+    linear,
+    nonlinear,
+    sources,
+)
 from netsim.elements.base import (
     Element,
     Parameter,
