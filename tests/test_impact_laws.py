@@ -93,7 +93,7 @@ def test_restitution_of_a_drop_is_e_to_the_papers_accuracy(law):
     for e in (0.9, 0.95):
         res = netsim.simulate(ball(law, e), 2e-3, dt=1e-5, **TOL)
         e_sim = -res["ball.v"][-1] / V0  # free flight after the contact: v is constant
-        (_, _, t_open, v_open, _), = reference(law, e)
+        ((_, _, t_open, v_open, _),) = reference(law, e)
         assert e_sim == pytest.approx(-v_open / V0, rel=1e-8)  # the law, integrated right
         assert [(tr.old, tr.new) for tr in res.transitions] == [("closed", "open")]
         assert res.transitions[0].time == pytest.approx(t_open, rel=1e-7)
@@ -140,7 +140,7 @@ def test_a_driven_separation_lets_go_where_the_law_would_pull():
     Lankarani-Nikravesh.)"""
     e, F = 0.3, -2e4
     res = netsim.simulate(ball("hunt-crossley", e, force=F), 1e-3, dt=1e-5, **TOL)
-    (_, _, t_open, v_open, p_open), = reference("hunt-crossley", e, force=F)
+    ((_, _, t_open, v_open, p_open),) = reference("hunt-crossley", e, force=F)
     D = LAWS["hunt-crossley"](e) / V0
     assert v_open == pytest.approx(-1 / D, rel=1e-9)
     (tr,) = res.transitions

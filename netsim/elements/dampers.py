@@ -11,8 +11,8 @@ import numpy as np
 from netsim import curves
 from netsim.elements.base import Parameter, TwoNodeElement, register
 
-# The slope of a power law with p < 1 is unbounded at rest: Jacobians take it at this rate.
-RATE_FLOOR = 1e-9  # m/s
+# Below this rate a power law with p < 1 is linear (see PowerDamper).
+LINEAR_BELOW = 1e-6  # m/s
 
 
 @dataclass(frozen=True)
@@ -74,9 +74,12 @@ class PowerDamper(TwoNodeElement):
     ``rate = v_from - v_to`` [m/s], ``f`` [N] compression positive; ``c`` [N (s/m)^p] its
     coefficient (the force at 1 m/s), ``p`` [-] > 0 its exponent (1: a linear damper; < 1:
     the force rises steeply from rest, as in a blow-off valve; > 1: a quadratic orifice).
-    For ``p < 1`` the slope ``df/drate = c p |rate|^(p-1)`` is unbounded at rest; Jacobians
-    take it at ``|rate| >= 1e-9 m/s``.  Energy: nothing stored; ``c |rate|^(p+1)`` [W]
-    dissipated.
+    For ``p < 1`` the slope ``c p |rate|^(p-1)`` is unbounded at rest, where a coasting mass
+    then stops in finite time, and no time-stepper can follow the law there (its steps shrink
+    without end): below ``|rate| = v_l = 1e-6 m/s`` the force is linear instead,
+    ``f = c v_l^(p-1) rate`` (continuous at ``v_l``), so the mass comes to rest exponentially,
+    within about ``m v_l^(1-p) / c`` [s] of the exact stop and ``m v_l^(2-p) / c`` [m] of its
+    place.  Energy: nothing stored; ``f rate >= 0`` [W] dissipated.
     """
 
     type_name = "power-damper"
@@ -88,13 +91,22 @@ class PowerDamper(TwoNodeElement):
     rate_dependent: ClassVar[bool] = True
     linear: ClassVar[bool] = False
 
+    def _linear(self, rate: np.ndarray) -> np.ndarray:
+        """Where the law is linear: ``p < 1`` and ``|rate| < v_l``, (n, k) bools."""
+        return (self.p["p"] < 1) & (np.abs(rate) < LINEAR_BELOW)
+
     def law(self, d, rate, z, t):
-        return self.p["c"] * np.abs(rate) ** self.p["p"] * np.sign(rate)
+        c, p = self.p["c"], self.p["p"]
+        power = np.abs(rate) ** p * np.sign(rate)
+        return c * np.where(self._linear(rate), LINEAR_BELOW ** (p - 1) * rate, power)
 
     def law_jacobian(self, d, rate, z, t):
-        p = self.p["p"]
-        return 0.0, self.p["c"] * p * np.maximum(np.abs(rate), RATE_FLOOR) ** (p - 1)
+        c, p = self.p["c"], self.p["p"]
+        a = np.abs(rate)
+        linear = self._linear(rate)
+        slope = np.where(linear, LINEAR_BELOW ** (p - 1), p * np.where(linear, 1.0, a) ** (p - 1))
+        return 0.0, c * slope
 
     def dissipated_power(self, x, v, z, t):
-        rate = np.abs(self.A @ v)
-        return np.sum(self.p["c"] * rate ** (self.p["p"] + 1), axis=0)
+        rate = self.A @ v
+        return np.sum(self.law(None, rate, z, t) * rate, axis=0)
