@@ -40,7 +40,7 @@ def steady_loop_area(alpha: float, d0: float) -> float:
 
 # amplitude [d_y], periods: z forgets its start by about exp(-(2 d0 - z_m d_y) / d_y) each
 # half period, so the last of these periods is a closed loop to round-off
-@pytest.mark.parametrize("alpha, amplitude, periods", [(0.0, 3.0, 3), (0.1, 3.0, 3), (0.1, 1.5, 7)])
+@pytest.mark.parametrize("alpha, amplitude, periods", [(0.1, 3.0, 3), (0.0, 1.5, 7)])
 def test_loop_area_over_a_prescribed_sine_is_the_dissipated_energy(alpha, amplitude, periods):
     """d = d0 sin(w t): over the last period (z has forgotten its start) the work of the force
     (the loop's area), the loop's geometric area and the dissipated energy the element
@@ -109,16 +109,16 @@ def reference(m, v0, force, t, alpha, A, beta, gamma, n):
 
 def test_a_run_matches_an_independent_integration_and_closes_its_balance():
     """A 100 kg mass hits the spring at 2 m/s and is then shaken by a sinusoidal force: several
-    hysteresis loops with n = 2 and beta != gamma."""
+    hysteresis loops with A != 1, n = 2 and beta != gamma."""
     m, v0 = 100.0, 2.0
-    shape = dict(alpha=0.05, A=1.0, beta=0.7, gamma=0.3, n=2.0)
+    shape = dict(alpha=0.05, A=2.0, beta=1.2, gamma=0.6, n=2.0)
 
     def force(t):
-        return 6e4 * np.sin(2 * np.pi * 8.0 * t)
+        return 6e4 * np.sin(2 * np.pi * 12.0 * t)
 
     net = netsim.Network("bw").mass("car", m, v0=v0).fixed("wall").force("shake", "car", force)
     net.add("bw", "bouc-wen", "car", "wall", F_y=F_Y, d_y=D_Y, **shape)
-    res = netsim.simulate(net, 0.25, dt=1e-3, rtol=1e-10, atol=1e-14)
+    res = netsim.simulate(net, 0.15, dt=1e-3, rtol=1e-10, atol=1e-14)
     x, v, z, f = reference(m, v0, force, res.t, **shape)
     assert np.max(np.abs(res["bw.f"] - f)) < 1e-7 * np.max(np.abs(f))
     assert np.max(np.abs(res["bw.z"] - z)) < 1e-7
@@ -132,7 +132,9 @@ def test_a_run_matches_an_independent_integration_and_closes_its_balance():
     work = np.concatenate(
         [[0.0], np.cumsum(np.diff(res.t) * 0.5 * (f[1:] * v[1:] + f[:-1] * v[:-1]))]
     )
-    held = shape["alpha"] * K * x**2 / 2 + (1 - shape["alpha"]) * K * D_Y**2 * z**2 / 2
+    held = shape["alpha"] * K * x**2 / 2 + (1 - shape["alpha"]) * K * D_Y**2 * z**2 / (
+        2 * shape["A"]
+    )
     assert res.energy["dissipated"][-1] == pytest.approx(work[-1] - held[-1], rel=1e-4)
 
 
