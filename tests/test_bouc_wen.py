@@ -92,19 +92,19 @@ def test_loop_area_over_a_prescribed_sine_is_the_dissipated_energy(alpha, amplit
 
 def reference(m, v0, force, t, alpha, A, beta, gamma, n):
     """The test's own integration of a mass m on a Bouc-Wen spring to a wall, pushed by
-    force(t): x, v, z and the spring force f at times t."""
+    force(t): x, v, z, the spring force f and the work W done on the spring at times t."""
 
     def rhs(tt, y):
-        x, v, z = y
+        x, v, z, _ = y
         f = alpha * K * x + (1 - alpha) * K * D_Y * z
         dz = (A * v - beta * abs(v) * abs(z) ** (n - 1) * z - gamma * v * abs(z) ** n) / D_Y
-        return [v, (force(tt) - f) / m, dz]
+        return [v, (force(tt) - f) / m, dz, f * v]
 
     s = solve_ivp(
-        rhs, (0, t[-1]), [0.0, v0, 0.0], t_eval=t, method="DOP853", rtol=1e-12, atol=1e-15
+        rhs, (0, t[-1]), [0.0, v0, 0.0, 0.0], t_eval=t, method="DOP853", rtol=1e-12, atol=1e-15
     )
-    x, v, z = s.y
-    return x, v, z, alpha * K * x + (1 - alpha) * K * D_Y * z
+    x, v, z, W = s.y
+    return x, v, z, alpha * K * x + (1 - alpha) * K * D_Y * z, W
 
 
 def test_a_run_matches_an_independent_integration_and_closes_its_balance():
@@ -119,7 +119,7 @@ def test_a_run_matches_an_independent_integration_and_closes_its_balance():
     net = netsim.Network("bw").mass("car", m, v0=v0).fixed("wall").force("shake", "car", force)
     net.add("bw", "bouc-wen", "car", "wall", F_y=F_Y, d_y=D_Y, **shape)
     res = netsim.simulate(net, 0.15, dt=1e-3, rtol=1e-10, atol=1e-14)
-    x, v, z, f = reference(m, v0, force, res.t, **shape)
+    x, v, z, f, work = reference(m, v0, force, res.t, **shape)
     assert np.max(np.abs(res["bw.f"] - f)) < 1e-7 * np.max(np.abs(f))
     assert np.max(np.abs(res["bw.z"] - z)) < 1e-7
     assert np.max(np.abs(res["car.x"] - x)) < 1e-7 * np.max(np.abs(x))
@@ -129,13 +129,10 @@ def test_a_run_matches_an_independent_integration_and_closes_its_balance():
     assert res.info["energy_checked"]
     assert np.all(np.diff(res.energy["dissipated"]) >= -1e-9 * res.energy_scale)
     # what the work done on the spring left behind, by the reference: the dissipated energy
-    work = np.concatenate(
-        [[0.0], np.cumsum(np.diff(res.t) * 0.5 * (f[1:] * v[1:] + f[:-1] * v[:-1]))]
-    )
     held = shape["alpha"] * K * x**2 / 2 + (1 - shape["alpha"]) * K * D_Y**2 * z**2 / (
         2 * shape["A"]
     )
-    assert res.energy["dissipated"][-1] == pytest.approx(work[-1] - held[-1], rel=1e-4)
+    assert res.energy["dissipated"][-1] == pytest.approx(work[-1] - held[-1], rel=1e-7)
 
 
 MODEL = """\
