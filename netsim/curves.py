@@ -350,7 +350,7 @@ def _checked(
     d: np.ndarray,
     f: np.ndarray,
     locate: Callable[[str, int], tuple[tuple, str]],
-    form: Form = DEFLECTION,
+    form: Form,
 ) -> np.ndarray:
     """``np.vstack([d, f])`` once the rules of ``form`` hold.  ``locate(key, i)`` gives the
     key path and the message prefix of point ``i`` of row ``key`` (``form.x`` or "force")."""
