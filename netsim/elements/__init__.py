@@ -3,6 +3,9 @@
 from netsim.elements import (  # noqa: F401  (registration)
     contact,
     crush,
+    dampers,
+    hysteresis,
+    impact,
     linear,
     nonlinear,
     rigid,
