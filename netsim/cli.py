@@ -198,34 +198,45 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 MAX_TRANSITIONS_SHOWN = 50
+G = 9.80665  # standard gravity [m/s^2]: decelerations print in g
 
 
 def summary(name: str, net, res) -> str:
     """The table ``netsim simulate`` prints for every mass: the maximum (largest) crush and its
-    time, the first peak and its time, the rebound velocity and its time; then the mode
+    time, the first peak and its time, the rebound velocity and its time; for every mass and
+    driven node the peak deceleration (sampled) and the 3 ms cumulative clip; then the mode
     transitions (time, element, old and new mode), the energy balance, and the solver's
     warnings and fallbacks."""
     lines = [
         f"{name}: {len(net.nodes)} nodes, {len(net.elements)} elements, "
         f"method {res.info.get('method')}, t_end {res.t[-1]:g} s",
-        f"{'mass':<12}{'max crush [m]':>15}{'at [ms]':>10}{'first peak [m]':>16}{'at [ms]':>10}"
+        f"{'crush of':<12}{'max crush [m]':>15}{'at [ms]':>10}{'first peak [m]':>16}{'at [ms]':>10}"
         f"{'rebound v [m/s]':>17}{'at [ms]':>10}",
     ]
 
     def num(value: float, fmt: str, scale: float = 1.0) -> str:
         return "-" if math.isnan(value) else format(value * scale, fmt)
 
-    for m in res.masses:
-        if m not in res.crush:
-            continue
+    # masses first, then the elements whose deflection was asked for (simulate.max_crush)
+    for m in sorted(res.crush, key=lambda target: target not in res.masses):
         C, t_m = res.max_crush(m)
         P, t_p = res.first_peak(m)
-        v_r, t_r = res.rebound(m)
+        v_r, t_r = res.rebound(m) if m in res.masses else (math.nan, math.nan)
         lines.append(
             f"{m:<12}{C:>15.6f}{t_m * 1e3:>10.2f}{num(P, '.6f'):>16}{num(t_p, '.2f', 1e3):>10}"
             f"{num(v_r, '.4f'):>17}{num(t_r, '.2f', 1e3):>10}"
             + ("   (still rising at the end of the run)" if res.max_crush_at_end(m) else "")
         )
+    driven = [n for n, nd in net.nodes.items() if nd.prescribed is not None]
+    decel = [m for m in (*res.masses, *driven) if f"{m}.a" in res.data]
+    if decel:
+        lines.append(f"{'node':<12}{'peak decel [g]':>15}{'at [ms]':>10}{'3 ms clip [g]':>15}")
+        for m in decel:
+            d, t_d = res.peak_decel(m)
+            lines.append(
+                f"{m:<12}{num(d, '.3f', 1 / G):>15}{num(t_d, '.2f', 1e3):>10}"
+                f"{num(res.clip(m), '.3f', 1 / G):>15}"
+            )
     if res.transitions:
         lines.append(f"{len(res.transitions)} mode transition(s):")
         lines.append(f"  {'t [ms]':>12}  {'element':<16}{'old mode':<14}new mode")
@@ -505,7 +516,7 @@ def cmd_pulse(args: argparse.Namespace) -> int:
             ("time of separation", res.t_separation * 1e3, "ms", ""),
             ("coefficient of restitution", res.restitution, "-", ""),
             ("delta-V", res.delta_v, "m/s", ""),
-            ("OLC", res.olc / 9.80665, "g", f"({res.olc:.1f} m/s2)"),
+            ("OLC", res.olc / G, "g", f"({res.olc:.1f} m/s2)"),
             ("THIV (longitudinal)", res.thiv, "m/s", ""),
             ("ASI (longitudinal)", res.asi, "-", ""),
         ]
@@ -843,7 +854,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
             print(
                 f"  {_data_label(ns)} at node {ch.node} (weight {ch.weight:g}): rms crush "
                 f"error {ch.rms_crush * 1e3:.2f} mm, rms acceleration error "
-                f"{ch.rms_accel / 9.80665:.2f} g"
+                f"{ch.rms_accel / G:.2f} g"
             )
     for name, value in result.values.items():
         err = result.stderr[name]
@@ -854,7 +865,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
         )
     print(
         f"  rms crush error {result.rms_crush * 1e3:.2f} mm, rms acceleration error "
-        f"{result.rms_accel / 9.80665:.2f} g; {result.evaluations} runs, "
+        f"{result.rms_accel / G:.2f} g; {result.evaluations} runs, "
         f"{result.iterations} iterations ({result.method})"
     )
     for w in result.warnings:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -109,6 +110,12 @@ class PrescribedMotion:
     breakpoints: np.ndarray
 
 
+def is_pulse(fn: Any) -> bool:
+    """True for a measured pulse (:class:`~netsim.timefunc.PulseFunction`, duck-typed: it
+    has the velocity and crush of ``netsim pulse``)."""
+    return hasattr(fn, "velocity") and hasattr(fn, "crush")
+
+
 def prescribed_motion(kind: str, fn, x0: float = 0.0, v0: float = 0.0) -> PrescribedMotion:
     """The motion of a node whose ``kind`` (position, velocity or acceleration) is ``fn``."""
     if kind not in KINDS:
@@ -116,7 +123,7 @@ def prescribed_motion(kind: str, fn, x0: float = 0.0, v0: float = 0.0) -> Prescr
     if not callable(fn):
         value = float(fn)
         fn = np.polynomial.Polynomial([value])
-    if kind == "acceleration" and hasattr(fn, "velocity") and hasattr(fn, "crush"):
+    if kind == "acceleration" and is_pulse(fn):
         # a measured pulse: drive with netsim pulse's own processed velocity (and so its crush)
         kind, fn = "velocity", fn.velocity()
     breaks = np.asarray(getattr(fn, "breakpoints", np.zeros(0)), dtype=float)

@@ -214,7 +214,7 @@ class Network:
 
 
 def _motion(name: str, prescribed: Any, fixed: bool, x0, v0):
-    from netsim.motion import KINDS, PrescribedMotion, prescribed_motion
+    from netsim.motion import KINDS, PrescribedMotion, is_pulse, prescribed_motion
 
     if fixed:
         raise NetsimError(
@@ -234,7 +234,21 @@ def _motion(name: str, prescribed: Any, fixed: bool, x0, v0):
         raise NetsimError(
             f"node '{name}': prescribed '{kind}' is not a motion ({hint}one of {', '.join(KINDS)})"
         )
-    return prescribed_motion(kind, fn, x0 or 0.0, v0 or 0.0)
+    pulse = is_pulse(fn)
+    motion = prescribed_motion(kind, fn, x0 or 0.0, v0 or 0.0)
+    # a velocity or position given as a function fixes v0 (and x0) itself: a different value
+    # given with it would silently not be the motion the user meant (a pulse's own v0)
+    x_start, v_start, _ = (float(q[0]) for q in motion.at(np.zeros(1)))
+    for key, given, start in (("x0", x0, x_start), ("v0", v0, v_start)):
+        if given is not None and abs(given - start) > 1e-9 * max(1.0, abs(start)):
+            unit = "m" if key == "x0" else "m/s"
+            raise KeyPathError(
+                f"node '{name}': {key} = {given:.10g} {unit}, but its prescribed motion starts "
+                f"with {key} = {start:.10g} {unit} (drop {key}, or make the motion start there"
+                + ("; a pulse takes its impact speed as {pulse: ..., v0: ...})" if pulse else ")"),
+                (key,),
+            )
+    return motion
 
 
 def check_params(name: str, cls: type[Element], given: dict[str, Any]) -> dict[str, Any]:

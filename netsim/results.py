@@ -395,10 +395,28 @@ class Results:
             return float("nan"), float("nan")
         return float(velocities[later[0]]), float(times[later[0]])
 
+    def peak_decel(self, node: str) -> tuple[float, float]:
+        """(peak deceleration [m/s^2], its time [s]) of ``node``: the largest ``-a`` (+x toward
+        the obstacle, so a crash decelerates with a < 0) at the output times.  Sampled, not
+        located between them: the output step bounds how much of a sharp peak is seen."""
+        dec = -self[f"{node}.a"]
+        if len(dec) == 0:
+            return float("nan"), float("nan")
+        i = int(np.argmax(dec))
+        return float(dec[i]), float(self.t[i])
+
+    def clip(self, node: str, duration: float = 3e-3) -> float:
+        """The cumulative clip [m/s^2] of ``node``'s deceleration ``-a``: the level exceeded for
+        ``duration`` [s] (default 3 ms) in total over the run, with ``-a`` linear between output
+        times (the chest criterion of FMVSS 208 S6.6, "except for intervals whose cumulative
+        duration is not more than 3 milliseconds").  nan when the run is shorter."""
+        return cumulative_clip(self.t, -self[f"{node}.a"], duration)
+
     def key_figures(self) -> dict[str, dict[str, float | None]]:
         """Per located crush: ``max_crush``, ``t_max_crush``, ``max_crush_at_end``,
-        ``first_peak``, ``t_first_peak`` and, for masses, ``rebound_velocity`` and
-        ``t_rebound`` (SI; None where the run has no such instant)."""
+        ``first_peak``, ``t_first_peak`` and, for masses, ``rebound_velocity``, ``t_rebound``,
+        ``peak_decel``, ``t_peak_decel`` and ``clip_3ms`` (SI; None where the run has no such
+        instant)."""
 
         def num(v: float) -> float | None:
             return None if not np.isfinite(v) else float(v)
@@ -416,7 +434,14 @@ class Results:
             }
             if target in self.masses:
                 v_r, t_r = self.rebound(target)
-                row.update(rebound_velocity=num(v_r), t_rebound=num(t_r))
+                d, t_d = self.peak_decel(target)
+                row.update(
+                    rebound_velocity=num(v_r),
+                    t_rebound=num(t_r),
+                    peak_decel=num(d),
+                    t_peak_decel=num(t_d),
+                    clip_3ms=num(self.clip(target)),
+                )
             out[target] = row
         return out
 
@@ -450,3 +475,28 @@ class Results:
         out["transitions"] = [tr.as_dict() for tr in self.transitions]
         out["info"] = {k: v for k, v in self.info.items()}
         Path(path).write_text(json.dumps(out))
+
+
+def cumulative_clip(t: np.ndarray, s: np.ndarray, duration: float) -> float:
+    """The level L that the signal ``s`` (linear between the samples at times ``t``) exceeds
+    for a total time of ``duration``: the largest L with ``time(s >= L) >= duration``; nan
+    when the record is shorter than ``duration``."""
+    t, s = np.asarray(t, dtype=float), np.asarray(s, dtype=float)
+    if len(t) < 2 or t[-1] - t[0] < duration:
+        return float("nan")
+    dt, lo, hi = np.diff(t), np.minimum(s[:-1], s[1:]), np.maximum(s[:-1], s[1:])
+    span = np.where(hi > lo, hi - lo, 1.0)
+
+    def above(level: float) -> float:  # time with s >= level: decreasing in level
+        frac = np.where(hi > lo, np.clip((hi - level) / span, 0.0, 1.0), lo >= level)
+        return float(np.sum(dt * frac))
+
+    a, b = float(np.min(s)), float(np.max(s))  # above(a) = the record >= duration > above(b)
+    if above(b) >= duration:  # a plateau at the maximum lasting the duration
+        return b
+    for _ in range(200):  # bisection to the last bit: the time above is piecewise linear
+        mid = 0.5 * (a + b)
+        if mid in (a, b):
+            break
+        a, b = (mid, b) if above(mid) >= duration else (a, mid)
+    return a

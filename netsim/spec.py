@@ -569,6 +569,8 @@ class Model:
                     )
                 motion = self._prescribed(name, node) if node.prescribed else None
                 net.node(name, mass=mass, fixed=node.fixed, x0=x0, v0=v0, prescribed=motion)
+            except KeyPathError as exc:  # a value that contradicts the node's motion
+                raise NetsimError(exc.message, self.where("nodes", name, *exc.path)) from None
             except NetsimError as exc:
                 if exc.where:
                     raise

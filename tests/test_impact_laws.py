@@ -159,7 +159,8 @@ def test_a_closing_at_rest_takes_the_least_impact_velocity():
     F = 1e4
     net = ball("lankarani-nikravesh", 0.5, v0=0.0, force=F, v_min=0.1)
     res = netsim.simulate(net, 0.02, dt=1e-4, **TOL)
-    assert [(tr.old, tr.new) for tr in res.transitions] == [("open", "closed")]
+    # closed from the start: the mode a run starts in is no transition
+    assert res.transitions == [] and np.all(res["c.mode"] == 1)
     assert np.all(res["c.v_impact"] == 0.1)
     assert res["c.penetration"][-1] == pytest.approx((F / K) ** (1 / N), rel=1e-6)
     assert res.energy_balance_error < 1e-7

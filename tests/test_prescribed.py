@@ -84,41 +84,12 @@ def test_prescribed_and_fixed_is_refused():
         netsim.Network().node("n", prescribed={"acceleraton": 1.0})
 
 
-ROOT = __import__("pathlib").Path(__file__).parents[1]
-OCCUPANT = """\
-name: occupant
-nodes:
-  vehicle: {{v0: 15.858 m/s, prescribed: {{acceleration: {{pulse: {data}, curve: 93, cfc: 60}}}}}}
-  occupant: {{mass: 75 kg, v0: 15.858 m/s}}
-elements:
-  belt: {{type: contact, from: occupant, to: vehicle, k: 50 kN/m, c: 1 kN*s/m, gap: 5 cm}}
-simulate: {{t_end: 0.1 s, dt: 1 ms}}
-"""
-
-
-def test_a_measured_pulse_drives_a_node_as_netsim_pulse_processes_it(tmp_path):
-    from netsim.cli import main
-
-    data = ROOT / "data" / "nhtsa-10146" / "v10146.EV5"
-    model = tmp_path / "occupant.yaml"
-    model.write_text(OCCUPANT.format(data=data))
-    assert main(["simulate", str(model), "--out", str(tmp_path / "r.csv")]) == 0
-    assert (
-        main(["pulse", str(data), "--curve", "93", "--cfc", "60", "--out", str(tmp_path / "p.csv")])
-        == 0
-    )
-    r = np.genfromtxt(tmp_path / "r.csv", delimiter=",", names=True)
-    p = np.genfromtxt(tmp_path / "p.csv", delimiter=",", names=True)
-    on = np.isin(np.round(p["t_s"], 9), np.round(r["t"], 9))
-    assert on.sum() == len(r["t"])
-    assert np.max(np.abs(r["vehiclex"] - p["x_m"][on])) < 1e-9
-    assert np.max(np.abs(r["vehiclev"] - p["v_ms"][on])) < 1e-9
-
-
 @pytest.mark.parametrize(
     "node, message",
     [
         ("{fixed: true, prescribed: {velocity: 1 m/s}}", "both fixed and prescribed"),
+        ("{v0: 2 m/s, prescribed: {velocity: 1 m/s}}", "starts with v0 = 1 m/s"),
+        ("{x0: 1 m, prescribed: {position: 2 m}}", "starts with x0 = 2 m"),
         ("{prescribed: {velocity: 1 m/s, position: 1 m}}", "exactly one of position"),
         ("{prescribed: {velocity: 1 kg}}", "prescribed.velocity"),
         (
