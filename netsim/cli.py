@@ -231,11 +231,12 @@ def summary(name: str, net, res) -> str:
     decel = [m for m in (*res.masses, *driven) if f"{m}.a" in res.data]
     if decel:
         lines.append(f"{'node':<12}{'peak decel [g]':>15}{'at [ms]':>10}{'3 ms clip [g]':>15}")
+        clips = res.clips(decel)
         for m in decel:
             d, t_d = res.peak_decel(m)
             lines.append(
                 f"{m:<12}{num(d, '.3f', 1 / G):>15}{num(t_d, '.2f', 1e3):>10}"
-                f"{num(res.clip(m), '.3f', 1 / G):>15}"
+                f"{num(clips[m], '.3f', 1 / G):>15}"
             )
     if res.transitions:
         lines.append(f"{len(res.transitions)} mode transition(s):")

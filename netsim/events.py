@@ -99,44 +99,49 @@ def brackets(vals: np.ndarray, direction: float) -> tuple[np.ndarray, np.ndarray
 
 
 def illinois(
-    f: Callable[[np.ndarray], np.ndarray],
+    f: Callable[..., np.ndarray],
     a: np.ndarray,
     b: np.ndarray,
     fa: np.ndarray,
     fb: np.ndarray,
     xtol: float = XTOL,
     max_iter: int = 200,
+    subset: bool = False,
 ) -> np.ndarray:
     """Roots of f in every bracket [a_k, b_k] at once (f(a) f(b) < 0), vectorised.
 
-    ``f`` takes the array of trial points, one per bracket.  Illinois regula falsi converges
-    superlinearly and never leaves its bracket; a bisection step every few iterations bounds
-    the worst case.
+    ``f`` takes the array of trial points, one per bracket; with ``subset``, ``f(c, k)`` takes
+    trial points ``c`` for the brackets ``k`` still open only (so that brackets that have
+    converged cost nothing more).  Illinois regula falsi converges superlinearly and never
+    leaves its bracket; a bisection step every few iterations bounds the worst case.
     """
     a, b = np.array(a, dtype=float), np.array(b, dtype=float)
     fa, fb = np.array(fa, dtype=float), np.array(fb, dtype=float)
     tol = xtol * np.maximum(np.abs(b), b - a) + 1e-300
     side = np.zeros(len(a), dtype=np.int8)
     for it in range(max_iter):
-        open_ = (b - a) > tol
-        if not open_.any():
+        k = np.flatnonzero((b - a) > tol)
+        if not len(k):
             break
+        ak, bk, fak, fbk = a[k], b[k], fa[k], fb[k]
         with np.errstate(invalid="ignore", divide="ignore"):
-            c = (a * fb - b * fa) / (fb - fa)
-        bad = ~np.isfinite(c) | (c <= a) | (c >= b) | (it % 8 == 7)
-        c = np.where(bad, 0.5 * (a + b), c)
-        fc = f(c)
+            c = (ak * fbk - bk * fak) / (fbk - fak)
+        bad = ~np.isfinite(c) | (c <= ak) | (c >= bk) | (it % 8 == 7)
+        c = np.where(bad, 0.5 * (ak + bk), c)
+        if subset:
+            fc = np.asarray(f(c, k), dtype=float)
+        else:
+            full = a.copy()
+            full[k] = c
+            fc = np.asarray(f(full), dtype=float)[k]
         exact = fc == 0
-        left = np.sign(fc) == np.sign(fa)  # root in [c, b]
-        a_new = np.where(left, c, a)
-        b_new = np.where(left, b, c)
-        fa_new = np.where(left, fc, np.where(side == -1, fa / 2, fa))
-        fb_new = np.where(left, np.where(side == 1, fb / 2, fb), fc)
-        side = np.where(left, 1, -1).astype(np.int8)
-        a = np.where(open_, np.where(exact, c, a_new), a)
-        b = np.where(open_, np.where(exact, c, b_new), b)
-        fa = np.where(open_, np.where(exact, 0.0, fa_new), fa)
-        fb = np.where(open_, np.where(exact, 0.0, fb_new), fb)
+        left = np.sign(fc) == np.sign(fak)  # root in [c, b]
+        sk = side[k]
+        a[k] = np.where(exact | left, c, ak)
+        b[k] = np.where(exact | ~left, c, bk)
+        fa[k] = np.where(exact, 0.0, np.where(left, fc, np.where(sk == -1, fak / 2, fak)))
+        fb[k] = np.where(exact, 0.0, np.where(left, np.where(sk == 1, fbk / 2, fbk), fc))
+        side[k] = np.where(left, 1, -1)
     # the end with the smaller |f| (regula falsi may pin one end at the root)
     return np.where(np.abs(fa) <= np.abs(fb), a, b)
 

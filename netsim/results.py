@@ -410,7 +410,14 @@ class Results:
         ``duration`` [s] (default 3 ms) in total over the run, with ``-a`` linear between output
         times (the chest criterion of FMVSS 208 S6.6, "except for intervals whose cumulative
         duration is not more than 3 milliseconds").  nan when the run is shorter."""
-        return cumulative_clip(self.t, -self[f"{node}.a"], duration)
+        return self.clips([node], duration)[node]
+
+    def clips(self, nodes: list[str], duration: float = 3e-3) -> dict[str, float]:
+        """:meth:`clip` of every node in ``nodes`` at once."""
+        if not nodes:
+            return {}
+        levels = cumulative_clip(self.t, -np.array([self[f"{n}.a"] for n in nodes]), duration)
+        return dict(zip(nodes, map(float, levels)))
 
     def key_figures(self) -> dict[str, dict[str, float | None]]:
         """Per located crush: ``max_crush``, ``t_max_crush``, ``max_crush_at_end``,
@@ -422,6 +429,7 @@ class Results:
             return None if not np.isfinite(v) else float(v)
 
         out: dict[str, dict[str, float | None]] = {}
+        clips = self.clips([m for m in self.crush if m in self.masses])
         for target in self.crush:
             C, t_m = self.max_crush(target)
             P, t_p = self.first_peak(target)
@@ -440,7 +448,7 @@ class Results:
                     t_rebound=num(t_r),
                     peak_decel=num(d),
                     t_peak_decel=num(t_d),
-                    clip_3ms=num(self.clip(target)),
+                    clip_3ms=num(clips[target]),
                 )
             out[target] = row
         return out
@@ -477,26 +485,35 @@ class Results:
         Path(path).write_text(json.dumps(out))
 
 
-def cumulative_clip(t: np.ndarray, s: np.ndarray, duration: float) -> float:
+def cumulative_clip(t: np.ndarray, s: np.ndarray, duration: float) -> float | np.ndarray:
     """The level L that the signal ``s`` (linear between the samples at times ``t``) exceeds
     for a total time of ``duration``: the largest L with ``time(s >= L) >= duration``; nan
-    when the record is shorter than ``duration``."""
+    when the record is shorter than ``duration``.  ``s`` (n,) or (k, n), k signals at once."""
     t, s = np.asarray(t, dtype=float), np.asarray(s, dtype=float)
+    rows = np.atleast_2d(s)
     if len(t) < 2 or t[-1] - t[0] < duration:
-        return float("nan")
-    dt, lo, hi = np.diff(t), np.minimum(s[:-1], s[1:]), np.maximum(s[:-1], s[1:])
-    span = np.where(hi > lo, hi - lo, 1.0)
+        out = np.full(len(rows), np.nan)
+        return float(out[0]) if s.ndim == 1 else out
+    dt, lo, hi = (
+        np.diff(t),
+        np.minimum(rows[:, :-1], rows[:, 1:]),
+        np.maximum(rows[:, :-1], rows[:, 1:]),
+    )
+    flat = hi == lo
+    span = np.where(flat, 1.0, hi - lo)
 
-    def above(level: float) -> float:  # time with s >= level: decreasing in level
-        frac = np.where(hi > lo, np.clip((hi - level) / span, 0.0, 1.0), lo >= level)
-        return float(np.sum(dt * frac))
+    def above(level: np.ndarray) -> np.ndarray:  # time with s >= level, per signal: decreasing
+        level = level[:, None]
+        frac = np.where(flat, lo >= level, np.clip((hi - level) / span, 0.0, 1.0))
+        return frac @ dt
 
-    a, b = float(np.min(s)), float(np.max(s))  # above(a) = the record >= duration > above(b)
-    if above(b) >= duration:  # a plateau at the maximum lasting the duration
-        return b
+    a, b = rows.min(axis=1), rows.max(axis=1)  # above(a) = the record >= duration
+    b_holds = above(b) >= duration  # a plateau at the maximum lasting the duration
     for _ in range(200):  # bisection to the last bit: the time above is piecewise linear
         mid = 0.5 * (a + b)
-        if mid in (a, b):
+        if np.all((mid == a) | (mid == b)):
             break
-        a, b = (mid, b) if above(mid) >= duration else (a, mid)
-    return a
+        ok = above(mid) >= duration
+        a, b = np.where(ok, mid, a), np.where(ok, b, mid)
+    out = np.where(b_holds, rows.max(axis=1), a)
+    return float(out[0]) if s.ndim == 1 else out

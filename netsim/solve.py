@@ -951,12 +951,72 @@ class _EventTable:
             else:
                 p[k], q[k] = pairs[ev.target]
         self.ode, self.p, self.q = ode, p, q
+        # where a node's x and v sit in the state (inertial nodes), or its constant position
+        # (fixed, not driven): crush events of such nodes need no evaluation of the network
+        n, ls = ode.dae.n_nodes, ode.layout
+        self._xrow, self._vrow = np.full(n + 1, -1), np.full(n + 1, -1)
+        inertial = ode.roles.inertial
+        self._xrow[inertial] = np.arange(ls.x_I.start, ls.x_I.stop)
+        self._vrow[inertial] = np.arange(ls.v_I.start, ls.v_I.stop)
+        still = np.append(ode.dae.fixed, True)
+        still[list(ode.dae.prescribed)] = False
+        self._still = still
+        self._x_still = np.append(ode.dae.x0, 0.0)
+        # a linear time-invariant network's accelerations are rows of s' = J s + b: a rebound
+        # of an inertial node then costs one sparse row, not an evaluation of the network
+        self._lti = is_lti(ode)
+        if self._lti:
+            nm = ode.n_motion
+            self._J = ode.jac(0.0, ode.y0)[:nm, :nm].tocsr()
+            self._b = ode.rhs(0.0, np.zeros(len(ode.y0)))[:nm]
 
-    def values(self, t, Y, rows=None, columns=None):
+    def _direct(self, rows: np.ndarray) -> np.ndarray:
+        """Which events ``rows`` are read from the states: crushes of nodes that are states or
+        at rest, and (linear time-invariant networks) rebounds of inertial nodes."""
+        known = (self._vrow >= 0) | self._still
+        crush = ~self.rebound[rows] & known[self.p[rows]] & known[self.q[rows]]
+        return crush | (self.rebound[rows] & self._lti & (self._vrow[self.p[rows]] >= 0))
+
+    def _from_states(self, Y: np.ndarray, rows: np.ndarray, columns: np.ndarray):
+        """(function, value) of crush events ``rows[j]`` at column ``columns[j]`` of Y, read
+        from the states: v_p - v_q and x_p - x_q, a node at rest contributing 0 and x0."""
+
+        def pick(row_of: np.ndarray, nodes: np.ndarray, rest: np.ndarray) -> np.ndarray:
+            r = row_of[nodes]
+            return np.where(r >= 0, Y[np.maximum(r, 0), columns], rest)
+
+        p, q = self.p[rows], self.q[rows]
+        zero = np.zeros(len(rows))
+        g = pick(self._vrow, p, zero) - pick(self._vrow, q, zero)
+        val = pick(self._xrow, p, self._x_still[p]) - pick(self._xrow, q, self._x_still[q])
+        reb = np.flatnonzero(self.rebound[rows])
+        if len(reb):  # a = (J s + b) at the node's velocity row, one sparse row per event
+            J = self._J[self._vrow[p[reb]]]
+            owner = np.repeat(np.arange(len(reb)), np.diff(J.indptr))
+            terms = J.data * Y[J.indices, columns[reb][owner]]
+            g[reb] = np.bincount(owner, terms, len(reb)) + self._b[self._vrow[p[reb]]]
+            val[reb] = Y[self._vrow[p[reb]], columns[reb]]
+        return g, val
+
+    def values(self, t, Y, rows=None, columns=None, direct=True):
         """(function, value) of events ``rows`` (default all) at the states Y, each (rows, k);
-        with ``columns``, event ``rows[j]`` only at column ``columns[j]`` (each (len,))."""
+        with ``columns``, event ``rows[j]`` only at column ``columns[j]`` (each (len,)), read
+        from the states where they hold it (``direct``)."""
         ode = self.ode
         rows = np.arange(len(self.p)) if rows is None else rows
+        if columns is not None and direct:
+            # crushes of state nodes straight from Y; the rest from the network at their
+            # instants only (a root search evaluates each bracket at its own instant)
+            direct = self._direct(rows)
+            g, val = np.empty(len(rows)), np.empty(len(rows))
+            g[direct], val[direct] = self._from_states(Y, rows[direct], columns[direct])
+            rest = np.flatnonzero(~direct)
+            if len(rest):
+                cols = columns[rest]
+                g[rest], val[rest] = self.values(
+                    np.asarray(t)[cols], Y[:, cols], rows[rest], np.arange(len(rest)), False
+                )
+            return g, val
         shape = (len(rows), Y.shape[1]) if columns is None else (len(rows),)
         g, val = np.empty(shape), np.empty(shape)
         step = max(1, 2_000_000 // max(ode.dae.n_nodes, 1))  # columns a block: bounds memory
@@ -1000,7 +1060,14 @@ def _locate_builtin_ivp(ode, run: _Run, builtin, sol, dense, run_end) -> None:
     if found:
         ev, a, b, ga, gb = (np.array(col) for col in zip(*found))
         cols = np.arange(len(ev))
-        roots = illinois(lambda tt: table.values(tt, dense(tt), ev, cols)[0], a, b, ga, gb)
+        roots = illinois(
+            lambda tt, k: table.values(tt, dense(tt), ev[k], cols[: len(k)])[0],
+            a,
+            b,
+            ga,
+            gb,
+            subset=True,
+        )
         values = table.values(roots, dense(roots), ev, cols)[1]
     else:
         ev = np.zeros(0, dtype=np.int64)
