@@ -197,6 +197,18 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_linearize(args: argparse.Namespace) -> int:
+    from netsim import spec
+    from netsim.linearization import linearize
+
+    model = spec.load(args.model)
+    if args.set:
+        model = model.with_overrides(args.set)
+    lin = linearize(model)
+    print(json.dumps(lin.as_dict(), indent=2) if args.json else lin.report())
+    return 0
+
+
 MAX_TRANSITIONS_SHOWN = 50
 
 
@@ -1088,6 +1100,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     s.add_argument("--force", action="store_true", help="overwrite existing output files")
     s.set_defaults(func=cmd_simulate)
+
+    li = sub.add_parser(
+        "linearize",
+        help="state-space A, B, C, D of a model, its modes and characteristic polynomial",
+    )
+    li.add_argument("model")
+    li.add_argument("--set", nargs="+", metavar="NAME=VALUE", help="override parameters or keys")
+    li.add_argument("--json", action="store_true", help="one JSON object (SI)")
+    li.set_defaults(func=cmd_linearize)
 
     c = sub.add_parser("check", help="reproduce the reference paper's numbers")
     c.add_argument("--json", action="store_true")
