@@ -18,6 +18,7 @@ from netsim.errors import (
     ReductionError,
     SolverError,
 )
+from netsim.linearization import Linearization, LinearizationError, linearize
 from netsim.network import Network, Node
 from netsim.reduce import ReducedODE, reduce
 from netsim.results import Results
@@ -28,6 +29,8 @@ __all__ = [
     "DAE",
     "Element",
     "Event",
+    "Linearization",
+    "LinearizationError",
     "NetsimWarning",
     "NetsimError",
     "Network",
@@ -42,6 +45,7 @@ __all__ = [
     "assemble",
     "closed_forms",
     "element_types",
+    "linearize",
     "max_crush",
     "reduce",
     "register",

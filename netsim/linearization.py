@@ -73,7 +73,7 @@ from netsim.errors import NetsimError, ReductionError
 from netsim.reduce import ReducedODE
 
 RANK_LIMIT = 600  # above this many states the multiplicity of 0 is not probed (costs n^3 each)
-ZERO_FLOOR = 1e-12  # |lambda| below this fraction of the spectral radius is round-off of 0
+ZERO_FLOOR = 1e-12  # |lambda| or |Re lambda| below this fraction of the spectral radius: 0
 SHAPE_REAL = 1e-9  # a normalised shape whose imaginary parts are below this is real
 MATRICES_SHOWN = 8  # the text report prints A up to this many states
 
@@ -457,8 +457,7 @@ def _linearize(ode: ReducedODE) -> Linearization:
     if nonlinear:
         which = ", ".join(f"'{g.names[0]}' ({g.type_name})" for g in nonlinear)
         notes.append(
-            f"nonlinear element(s) {which}: linearized about the initial state (t = 0) with "
-            "the reduction's Jacobian, valid near it only"
+            f"nonlinear element(s) {which}: the linearization holds near the initial state only"
         )
     if len(r.parked):
         notes.append(
@@ -557,6 +556,9 @@ def _eigenvalues_and_vectors(A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     small = np.abs(lam) <= ZERO_FLOOR * rho
     lam[snap] = 0.0
     lam[small] = 0.0
+    # an undamped mode's real part at round-off: zeta 0, not +-1e-31 (both of a pair alike)
+    flat = (np.abs(lam.real) <= ZERO_FLOOR * rho) & (lam.imag != 0)
+    lam[flat] = 1j * lam[flat].imag
     return lam, V
 
 
@@ -572,6 +574,7 @@ def _modes(lam: np.ndarray, V: np.ndarray, Xs: np.ndarray, names: list[str]) -> 
             shape = np.zeros(len(names), dtype=complex)
         else:
             shape = shape / shape[int(np.argmax(np.abs(shape)))]
+            shape[np.abs(shape) <= SHAPE_REAL * 1e-3] = 0.0  # round-off of a node at rest
             if np.all(np.abs(shape.imag) <= SHAPE_REAL):
                 shape = (shape.real + 0.0).astype(complex)  # + 0.0: no -0 at a fixed node
         w = abs(z)
