@@ -68,6 +68,7 @@ import scipy.linalg
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from netsim.blas import one_blas_thread
 from netsim.elements.sources import Force
 from netsim.errors import NetsimError, ReductionError
 from netsim.reduce import ReducedODE
@@ -310,24 +311,25 @@ def linearize(model: Any) -> Linearization:
         raise exc.located(where) from None
 
 
+@one_blas_thread  # small dense matrices: threads cost more than they save (netsim.blas)
 def _linearize(ode: ReducedODE) -> Linearization:
     dae, r = ode.dae, ode.roles
     names = dae.node_names
     n_nodes, n = dae.n_nodes, ode.n_motion
-    for g in dae.groups:
-        if g.n_states:
+    for grp in dae.groups:
+        if grp.n_states:
             raise LinearizationError(
-                f"element '{g.names[0]}' ({g.type_name}) has internal states, for which the "
+                f"element '{grp.names[0]}' ({grp.type_name}) has internal states, for which the "
                 "reduction has no Jacobian: netsim linearize takes networks without them "
                 "(replace it, e.g. by a spring and a damper, to see the modes)",
-                element=g.names[0],
+                element=grp.names[0],
             )
-        if not (g.time_invariant or isinstance(g, Force)):
+        if not (grp.time_invariant or isinstance(grp, Force)):
             raise LinearizationError(
-                f"element '{g.names[0]}' ({g.type_name}) depends on time, and is not a force "
+                f"element '{grp.names[0]}' ({grp.type_name}) depends on time, and is not a force "
                 "source whose force can be an input: netsim linearize cannot write it as "
                 "x' = A x + B u (give it as a force element, or a prescribed motion)",
-                element=g.names[0],
+                element=grp.names[0],
             )
     owner = dae.links.master if dae.links is not None else np.arange(n_nodes)
 
@@ -337,16 +339,16 @@ def _linearize(ode: ReducedODE) -> Linearization:
     u0: list[float] = []
     Fs_rows, Fs_cols = [], []  # where each force input acts (its node's owner)
     no_rate: list[int] = []  # inputs whose time derivative is no input (forces, accelerations)
-    for g in dae.groups:
-        if not isinstance(g, Force):
+    for grp in dae.groups:
+        if not isinstance(grp, Force):
             continue
-        values = g.value(np.zeros(1))[:, 0]
-        for i, el in enumerate(g.names):
+        values = grp.value(np.zeros(1))[:, 0]
+        for i, el in enumerate(grp.names):
             col = len(inputs)
             inputs.append(f"{el}.F")
             units[inputs[-1]] = "N"
             u0.append(float(values[i]))
-            Fs_rows.append(int(owner[g.nodes[i, 0]]))
+            Fs_rows.append(int(owner[grp.nodes[i, 0]]))
             Fs_cols.append(col)
             no_rate.append(col)
     presc = sorted(dae.prescribed)
@@ -424,8 +426,8 @@ def _linearize(ode: ReducedODE) -> Linearization:
     # affine terms: what the linear form leaves of the reduction's own values at t = 0
     s0 = y0[:n]
     f0 = ode.rhs(0.0, y0)[:n]
-    e = _residual(f0, A @ s0, B @ u0_arr)
-    gx = _residual(x[:, 0], Xs @ s0, Xu @ u0_arr)
+    e = _residual(f0, (A, s0), (B, u0_arr))
+    gx = _residual(x[:, 0], (Xs, s0), (Xu, u0_arr))
     # velocities and accelerations: derivatives of the positions along the linear flow
     Cv, Dv = Xs @ A, Xs @ B + Xu @ T
     Ca, Da = Cv @ A, Cv @ B + Dv @ T
@@ -436,7 +438,7 @@ def _linearize(ode: ReducedODE) -> Linearization:
     _check_rates(Dv, scale, no_rate, inputs, names, "acceleration")
     C = np.vstack([Xs, Cv, Ca])
     D = np.vstack([Xu, Dv, Da])
-    g = np.concatenate([gx, Xs @ e, Cv @ e])
+    g_out = np.concatenate([gx, Xs @ e, Cv @ e])
 
     eig, vecs = _eigenvalues_and_vectors(A)
     modes = _modes(eig, vecs, Xs, names)
@@ -445,7 +447,9 @@ def _linearize(ode: ReducedODE) -> Linearization:
 
     notes = []
     element_modes = {
-        el: g.modes[int(g.mode[i])] for g in dae.modal_groups for i, el in enumerate(g.names)
+        el: grp.modes[int(grp.mode[i])]
+        for grp in dae.modal_groups
+        for i, el in enumerate(grp.names)
     }
     if element_modes:
         notes.append(
@@ -453,9 +457,9 @@ def _linearize(ode: ReducedODE) -> Linearization:
             + ", ".join(f"{k} {v}" for k, v in element_modes.items())
             + "): valid until an element changes mode"
         )
-    nonlinear = [g for g in dae.groups if not g.linear]
+    nonlinear = [grp for grp in dae.groups if not grp.linear]
     if nonlinear:
-        which = ", ".join(f"'{g.names[0]}' ({g.type_name})" for g in nonlinear)
+        which = ", ".join(f"'{grp.names[0]}' ({grp.type_name})" for grp in nonlinear)
         notes.append(
             f"nonlinear element(s) {which}: the linearization holds near the initial state only"
         )
@@ -475,7 +479,7 @@ def _linearize(ode: ReducedODE) -> Linearization:
         C=C,
         D=D,
         e=e,
-        g=g,
+        g=g_out,
         x0=s0.copy(),
         u0=u0_arr,
         eigenvalues=eig,
@@ -487,11 +491,12 @@ def _linearize(ode: ReducedODE) -> Linearization:
     )
 
 
-def _residual(value: np.ndarray, *parts: np.ndarray) -> np.ndarray:
-    """``value - sum(parts)``, with entries at round-off of the terms (1e-12 of them) set to 0:
-    the affine term of a linear network is either a true constant or nothing."""
-    out = value - sum(parts)
-    size = np.abs(value) + sum(np.abs(p) for p in parts)
+def _residual(value: np.ndarray, *terms: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """``value - sum(M @ w for M, w in terms)``, with entries at round-off of the products'
+    terms (1e-12 of ``|value| + sum |M| @ |w|``) set to 0: the affine term of a linear
+    network is either a true constant or nothing."""
+    out = value - sum(M @ w for M, w in terms)
+    size = np.abs(value) + sum(np.abs(M) @ np.abs(w) for M, w in terms)
     out[np.abs(out) <= 1e-12 * size] = 0.0
     return out
 
@@ -573,7 +578,9 @@ def _modes(lam: np.ndarray, V: np.ndarray, Xs: np.ndarray, names: list[str]) -> 
         if big == 0:  # the mode moves no node (cannot happen for a motion state: kept safe)
             shape = np.zeros(len(names), dtype=complex)
         else:
-            shape = shape / shape[int(np.argmax(np.abs(shape)))]
+            top = int(np.argmax(np.abs(shape)))
+            shape = shape / shape[top]
+            shape[top] = 1.0  # exactly: a complex division of a number by itself may not be
             shape[np.abs(shape) <= SHAPE_REAL * 1e-3] = 0.0  # round-off of a node at rest
             if np.all(np.abs(shape.imag) <= SHAPE_REAL):
                 shape = (shape.real + 0.0).astype(complex)  # + 0.0: no -0 at a fixed node

@@ -168,6 +168,29 @@ def test_two_mass_chain_against_eig_of_minv_k():
         assert md.shape["wall"] == 0.0
 
 
+def test_uniform_chain_with_proportional_damping():
+    """N masses m, each joined to the last (the first to the wall) by k in parallel with c:
+    omega_j = 2 sqrt(k/m) sin((2j - 1) pi / (2 (2N + 1))) (fixed-free chain), and since the
+    damping matrix is (c/k) K, zeta_j = c omega_j / (2 k)."""
+    n_mass, m, k, c = 10, 1.0, 1.0e4, 10.0
+    net = netsim.Network("chain").fixed("wall")
+    prev = "wall"
+    for i in range(n_mass):
+        net.mass(f"m{i}", m, v0=1.0).spring(f"k{i}", f"m{i}", prev, k).damper(
+            f"c{i}", f"m{i}", prev, c
+        )
+        prev = f"m{i}"
+    lin = netsim.linearize(net)
+    j = np.arange(1, n_mass + 1)
+    omega = 2 * math.sqrt(k / m) * np.sin((2 * j - 1) * math.pi / (2 * (2 * n_mass + 1)))
+    assert [md.kind for md in lin.modes] == ["oscillatory"] * n_mass
+    np.testing.assert_allclose([md.omega_n for md in lin.modes], omega, rtol=1e-10)
+    np.testing.assert_allclose([md.zeta for md in lin.modes], c * omega / (2 * k), rtol=1e-10)
+    # the first mode: every mass moving the same way, the free end the most
+    first = lin.modes[0].shape
+    assert first[f"m{n_mass - 1}"] == 1.0 and all(first[f"m{i}"].real > 0 for i in range(n_mass))
+
+
 def test_free_free_pair_has_an_exact_double_zero():
     """Two masses and a spring, no wall: a rigid-body motion (x and v: a Jordan chain of two),
     whose eigenvalues are 0 exactly, and omega^2 = k (1/m1 + 1/m2)."""
