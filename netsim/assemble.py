@@ -85,6 +85,12 @@ class DAE:
     # rigid links, contracted: ``M``, ``mass``, ``depends_*`` and every evaluation below are
     # those of the contracted network (None: no links)
     links: Links | None = None
+    # what the elements' rigid joints (a stuck friction) are contracted from, in every
+    # combination of modes: the model's own rigid links, and the mass matrix [kg] and node
+    # masses before any contraction (None: as ``links`` and ``M``)
+    static_links: Links | None = None
+    M_raw: sp.csr_matrix | None = None
+    mass_raw: np.ndarray | None = None
 
     @property
     def n_nodes(self) -> int:
@@ -102,12 +108,86 @@ class DAE:
 
     def in_present_modes(self, x: np.ndarray, v: np.ndarray) -> DAE:
         """This network with the structure of the elements' present modes, starting from node
-        positions ``x`` [m] and velocities ``v`` [m/s] (every node) reached by a run."""
-        dx, dv = self._contracted(*_structure(self.groups, self.n_nodes))
+        positions ``x`` [m] and velocities ``v`` [m/s] (every node) reached by a run.  The
+        rigid joints of the present modes (see ``Element.joined``) are contracted as rigid links
+        are, at the nodes' present separation."""
+        here = self.rejoined(x)
+        dx, dv = here._contracted(*_structure(self.groups, self.n_nodes))
         no = np.zeros(self.n_nodes, dtype=bool)
         return replace(
-            self, x0=x.copy(), v0=v.copy(), x0_given=no, v0_given=no, depends_x=dx, depends_v=dv
+            here, x0=x.copy(), v0=v.copy(), x0_given=no, v0_given=no, depends_x=dx, depends_v=dv
         )
+
+    def joints(self) -> tuple[np.ndarray, list[str]]:
+        """The node pairs (k, 2) that elements join rigidly in their present modes (a stuck
+        friction: ``from``, ``to``), and the elements' names."""
+        ends, names = [], []
+        for g in self.groups:
+            on = g.joined()
+            if not on.any():
+                continue
+            ends.append(g.nodes[on, :2])
+            names += [g.names[k] for k in np.flatnonzero(on)]
+        return (np.vstack(ends) if ends else np.zeros((0, 2), dtype=np.int64)), names
+
+    def rejoined(self, x: np.ndarray) -> DAE:
+        """This DAE with the model's rigid links and the present modes' joints contracted
+        (masses, mass matrix and links; not the structure), a joint's offset the present
+        separation of its nodes at positions ``x`` [m] (every node)."""
+        M_raw = self.M if self.M_raw is None else self.M_raw
+        mass_raw = self.mass if self.mass_raw is None else self.mass_raw
+        static = self.static_links if self.M_raw is not None else self.links
+        joint_ends, joint_names = self.joints()
+        if not len(joint_names):
+            if static is None:
+                return replace(self, links=None, M=M_raw, mass=mass_raw)
+            P = static.P
+            return replace(self, links=static, M=(P.T @ M_raw @ P).tocsr(), mass=P.T @ mass_raw)
+        ends, names = [joint_ends], list(joint_names)
+        if static is not None:  # a link's ends: its end away from the master, and its parent
+            child = static.child
+            other = static.parent[child]
+            ends.insert(0, np.where(static.sign[:, None] > 0, np.c_[child, other], np.c_[other, child]))
+            names = static.names + names
+        ends = np.vstack(ends).astype(np.int64)
+        held = self.fixed.copy()
+        n = self.n_nodes
+        _, group = csgraph.connected_components(
+            sp.csr_matrix((np.ones(len(ends)), (ends[:, 0], ends[:, 1])), shape=(n, n)),
+            directed=False,
+        )
+        idx = np.arange(n)
+        node_mass = M_raw.diagonal()
+        # the master of each group as for rigid links: held, else heaviest, else first
+        order = np.lexsort((idx, -node_mass, ~held, group))
+        first = np.ones(n, dtype=bool)
+        first[1:] = group[order[1:]] != group[order[:-1]]
+        master_of_group = dict(zip(group[order[first]], order[first]))
+        master = np.array([master_of_group[k] for k in group], dtype=np.int64)
+        parent, slaves, child, sign = _link_tree(n, ends, master)
+        offset = x - x[master]
+        P = sp.csr_matrix((np.ones(n), (idx, master)), shape=(n, n))
+        links = Links(names, master, offset, parent, slaves, child, sign, P, M_raw.tocsr())
+        return replace(self, links=links, M=(P.T @ M_raw @ P).tocsr(), mass=P.T @ mass_raw)
+
+    def bind_links(self) -> None:
+        """Give every element that reports the force of a rigid link or joint (a ``bind``
+        method: rigid links, stuck friction) this DAE's link forces, once per DAE (each
+        combination of modes has its own links)."""
+        for g in self.groups:
+            if getattr(g, "bind", None) is None or getattr(g, "bound_to", None) is self:
+                continue
+            rows = {} if self.links is None else {nm: k for k, nm in enumerate(self.links.names)}
+            mine = np.array([rows.get(nm, -1) for nm in g.names], dtype=np.int64)
+
+            def forces(x, v, a, t, mine=mine):
+                out = np.zeros((len(mine), np.shape(x)[1]))
+                on = mine >= 0
+                if on.any():
+                    out[on] = self.link_forces(x, v, a, t)[mine[on]]
+                return out
+
+            g.bind(forces, self)
 
     def with_every_element_acting(self) -> DAE:
         """The structure with every element acting whatever its mode: the network as a whole,
@@ -322,10 +402,103 @@ def _refuse(message: str, nodes: list[str], *key_path: str) -> ReductionError:
 
 
 def check_links(net: Network) -> None:
-    """Refuse the rigid links of ``net`` that cannot be contracted (see the module docstring)
-    with a ReductionError that names the nodes, and the key to blame in a model file
-    (``exc.key_path``, e.g. ``("elements", "link")``)."""
-    _contract(net)
+    """Refuse the rigid links of ``net`` that cannot be contracted (see the module docstring),
+    and the elements that may join their nodes rigidly (a friction that sticks) where that
+    cannot be, with a ReductionError that names the nodes, and the key to blame in a model
+    file (``exc.key_path``, e.g. ``("elements", "link")``)."""
+    _check_joints(net, _contract(net))
+
+
+def _check_joints(net: Network, contracted) -> None:
+    """Refuse elements that may join their nodes rigidly (``Element.joins``: friction) on
+    a zero-mass node (a slipping friction's force would have nothing to act on), in a loop of
+    rigid links and such elements or between two fixed or prescribed nodes (with all of them
+    stuck, the loop's forces would be undetermined, or two given motions joined), or beside an
+    element with internal states on a node that may follow another (see ``_contract``)."""
+    from netsim.structure import quoted  # here: netsim.structure imports this module
+
+    joiners = [el for el in net.elements.values() if el.type.joins(el.params)]
+    if not joiners:
+        return
+    names = list(net.nodes)
+    index = {nm: i for i, nm in enumerate(names)}
+    nodes = list(net.nodes.values())
+    n = len(names)
+    held = np.array([nd.fixed or nd.prescribed is not None for nd in nodes])
+    master = np.arange(n) if contracted is None else contracted[0].master
+    mass = np.bincount(master, weights=[nd.mass for nd in nodes], minlength=n)
+    group_held = np.bincount(master, weights=held.astype(float), minlength=n) > 0
+    root = list(range(n))
+    joint_held = group_held.copy()  # per root of the union of groups that joints may join
+
+    def find(i: int) -> int:
+        while root[i] != i:
+            root[i] = root[root[i]]
+            i = root[i]
+        return i
+
+    may_follow = np.zeros(n, dtype=bool)
+    for el in joiners:
+        a, b = (int(master[index[p]]) for p in el.nodes[:2])
+        for p, m in zip(el.nodes[:2], (a, b)):
+            if not group_held[m] and mass[m] <= 0:
+                raise _refuse(
+                    f"{el.type.type_name} '{el.name}' acts on zero-mass node '{p}', where its "
+                    "slipping force would act on nothing: give the node a mass, or connect the "
+                    "element to a massive node",
+                    [p],
+                    "elements",
+                    el.name,
+                )
+            may_follow |= (master == m) & ~group_held[m]
+        ra, rb = find(a), find(b)
+        if ra == rb or (joint_held[ra] and joint_held[rb]):
+            group = [names[i] for i in range(n) if find(master[i]) in (ra, rb)]
+            why = (
+                "closes a loop of rigid links and sticking elements"
+                if ra == rb
+                else "would join two fixed or prescribed nodes (directly or through rigid links "
+                "and other sticking elements)"
+            )
+            raise _refuse(
+                f"{el.type.type_name} '{el.name}' between '{el.nodes[0]}' and '{el.nodes[1]}' "
+                f"{why} through nodes {quoted(group)}: if all of them stuck, their forces would "
+                "be undetermined (not supported); remove one of them, or give this one "
+                "v_reg > 0 (a regularised law, never stuck)",
+                group,
+                "elements",
+                el.name,
+            )
+        root[ra] = rb
+        joint_held[rb] = joint_held[ra] or joint_held[rb]
+    for el in net.elements.values():
+        on = [p for p in el.nodes if may_follow[index[p]]]
+        if el.type.n_states and on:
+            raise _refuse(
+                f"element '{el.name}' ({el.type.type_name}) has internal states and acts on "
+                f"node '{on[0]}', which a sticking friction may join to another node, where "
+                "netsim does not evaluate elements with internal states (not supported); "
+                "connect it to a fixed node's side, or give the friction v_reg > 0",
+                [on[0]],
+                "elements",
+                el.name,
+            )
+
+
+def _link_tree(n: int, ends: np.ndarray, master: np.ndarray):
+    """The tree of links (ends (k, 2): from, to; a forest) from every node's ``master``:
+    (parent, slaves, child, sign) as in :class:`Links`, by a breadth-first search from a node
+    joined to every master."""
+    masters = np.unique(master[np.unique(ends)])
+    rows = np.concatenate([ends[:, 0], np.full(len(masters), n)])
+    cols = np.concatenate([ends[:, 1], masters])
+    graph = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n + 1, n + 1))
+    bfs, pred = csgraph.breadth_first_order(graph, n, directed=False)
+    parent = np.where((pred >= 0) & (pred < n), pred, -1)[:n]
+    slaves = np.array([i for i in bfs if i < n and parent[i] >= 0], dtype=np.int64)
+    child = np.where(parent[ends[:, 0]] == ends[:, 1], ends[:, 0], ends[:, 1])
+    sign = np.where(child == ends[:, 0], 1.0, -1.0)
+    return parent, slaves, child, sign
 
 
 def _contract(net: Network) -> tuple[Links, np.ndarray, np.ndarray] | None:
@@ -395,18 +568,9 @@ def _contract(net: Network) -> tuple[Links, np.ndarray, np.ndarray] | None:
     master = np.empty(n, dtype=np.int64)
     master_of_group = dict(zip(group[order[first]], order[first]))
     master[:] = [master_of_group[g] for g in group]
-    # the tree of links from every master: a breadth-first search from a node joined to them
     ends = np.array([[index[p] for p in el.nodes] for el in links])
-    linked = np.unique(ends)
-    masters = np.unique(master[linked])
-    rows = np.concatenate([ends[:, 0], np.full(len(masters), n)])
-    cols = np.concatenate([ends[:, 1], masters])
-    graph = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n + 1, n + 1))
-    bfs, pred = csgraph.breadth_first_order(graph, n, directed=False)
-    parent = np.where((pred >= 0) & (pred < n), pred, -1)[:n]
-    slaves = np.array([i for i in bfs if i < n and parent[i] >= 0], dtype=np.int64)
-    child = np.where(parent[ends[:, 0]] == ends[:, 1], ends[:, 0], ends[:, 1])
-    sign = np.where(child == ends[:, 0], 1.0, -1.0)
+    masters = np.unique(master[np.unique(ends)])
+    parent, slaves, child, sign = _link_tree(n, ends, master)
     # where each node starts, and the group's velocity
     x_start = np.array([0.0 if nd.x0 is None else nd.x0 for nd in nodes])
     v_start = np.array([0.0 if nd.v0 is None else nd.v0 for nd in nodes])
@@ -485,7 +649,9 @@ def assemble(net: Network) -> DAE:
     v0 = np.array([0.0 if nd.v0 is None else nd.v0 for nd in nodes])
     x0_given = np.array([nd.x0 is not None for nd in nodes])
     v0_given = np.array([nd.v0 is not None for nd in nodes])
+    M_raw, mass_raw, given_raw = M.tocsr(), mass.copy(), (x0_given.copy(), v0_given.copy())
     contracted = _contract(net)
+    _check_joints(net, contracted)
     links = None
     if contracted is not None:
         links, x0, v0 = contracted
@@ -496,9 +662,16 @@ def assemble(net: Network) -> DAE:
         # a group's initial values are given when any member's are (followers have none)
         x0_given = (P.T @ x0_given.astype(float)) > 0
         v0_given = (P.T @ v0_given.astype(float)) > 0
+    # the modes start from the given values (zero-mass nodes: a guess the run corrects), a
+    # prescribed node where its motion starts
+    x_start, v_start = x0.copy(), v0.copy()
+    for i, nd in enumerate(nodes):
+        if nd.prescribed is not None:
+            xs, vs, _ = nd.prescribed.at(np.zeros(1))
+            x_start[i], v_start[i] = float(xs[0]), float(vs[0])
     for g in groups:
-        if g.modal:  # from the given values (zero-mass nodes: a guess the run corrects)
-            g.start_modes(x0, v0)
+        if g.modal:
+            g.start_modes(x_start, v_start)
     slices, start = [], 0
     for g in groups:
         size = g.n_states * len(g)
@@ -520,12 +693,14 @@ def assemble(net: Network) -> DAE:
         element_slices=slices,
         prescribed={i: nd.prescribed for i, nd in enumerate(nodes) if nd.prescribed is not None},
         links=links,
+        static_links=links,
+        M_raw=M_raw,
+        mass_raw=mass_raw,
     )
+    if len(dae.joints()[1]):  # elements that start in a mode that joins their nodes
+        dae = dae.rejoined(x_start)
+        P = dae.links.P
+        dae.x0_given, dae.v0_given = ((P.T @ g.astype(float)) > 0 for g in given_raw)
     dae.depends_x, dae.depends_v = dae._contracted(*_structure(groups, n))
-    if links is not None:
-        row = {name: k for k, name in enumerate(links.names)}
-        for g in groups:
-            if isinstance(g, RigidLink):
-                mine = np.array([row[name] for name in g.names])
-                g.bind(lambda x, v, a, t, mine=mine: dae.link_forces(x, v, a, t)[mine])
+    dae.bind_links()
     return dae

@@ -318,9 +318,16 @@ def _guards(ode: ReducedODE) -> list[_Guard]:
     ]
 
 
-def _guard_values(ode: ReducedODE, x, v, t) -> np.ndarray:
-    """Every guard of the present modes at node motions x, v (n_nodes, k): (n_guards, k)."""
-    parts = [g.guards(x, v, t).reshape(-1, x.shape[1]) for g in ode.dae.modal_groups]
+def _guard_values(ode: ReducedODE, x, v, t, a=None) -> np.ndarray:
+    """Every guard of the present modes at node motions x, v (and accelerations a, for the
+    guards that need them: a stuck friction's force) (n_nodes, k): (n_guards, k)."""
+    ode.dae.bind_links()
+    parts = [
+        (g.guards(x, v, t, a) if g.guards_use_acceleration else g.guards(x, v, t)).reshape(
+            -1, x.shape[1]
+        )
+        for g in ode.dae.modal_groups
+    ]
     return np.vstack(parts) if parts else np.zeros((0, x.shape[1]))
 
 
@@ -432,7 +439,15 @@ def _switch(ode, cache, fired, t0, x, v, z, E, transitions) -> ReducedODE:
         g = gd.group
         old = g.modes[g.mode[gd.i]]
         heat += g.transition(gd.i, gd.j, x, v)
-        transitions.append(Transition(float(t0), g.names[gd.i], old, g.modes[g.mode[gd.i]]))
+        new = g.modes[g.mode[gd.i]]
+        last = transitions[-1] if transitions and g.strict_guards else None
+        if last is not None and (last.time, last.element, last.new) == (t0, g.names[gd.i], old):
+            # a mode the motion did not admit, left at once (a friction that stops and slips
+            # back): one transition from the mode before it
+            transitions.pop()
+            old = last.old
+        if old != new:
+            transitions.append(Transition(float(t0), g.names[gd.i], old, new))
     key = ode.dae.mode_key()
     nxt = cache.get(key)
     if nxt is None:
@@ -470,8 +485,8 @@ def _fire_at_start(ode: ReducedODE, t0: float, t_end: float):
     e = 1e-3 * t_end
     ts = t0 + np.array([-e, 0.0, e])
     Y = np.stack([y0 - e * f0 + e * e / 2 * y2, y0, y0 + e * f0 + e * e / 2 * y2], axis=1)
-    x, v, _, _ = ode.motion(ts, Y)
-    G = _guard_values(ode, x, v, ts)
+    x, v, a, _ = ode.motion(ts, Y)
+    G = _guard_values(ode, x, v, ts, a)
     g0 = G[:, 1]
     g1 = (G[:, 2] - G[:, 0]) / (2 * e)
     g2 = (G[:, 2] - 2 * G[:, 1] + G[:, 0]) / (e * e)
@@ -480,6 +495,9 @@ def _fire_at_start(ode: ReducedODE, t0: float, t_end: float):
     falling = np.where(flat, g2 < 0, g1 < 0)
     zero = np.abs(g0) <= 1e-9 * scale
     fire = (zero | (g0 < 0)) & falling
+    # a strict guard below zero: the mode does not hold here at all (see Element.strict_guards)
+    strict = np.array([gd.group.strict_guards for gd in guards], dtype=bool)
+    fire |= strict & ~zero & (g0 < 0)
     return [gd for gd, f in zip(guards, fire) if f], np.where(zero, ARM * scale, 0.0)
 
 
@@ -569,7 +587,7 @@ def _guard_rows(ode: ReducedODE, ls) -> np.ndarray:
     n1 = ls.Jh.shape[0]
     U = np.hstack([np.zeros((n1, 1)), np.eye(n1)])
     x, v = ls.Cx @ U, ls.Cv @ U
-    G = _guard_values(ode, x, v, np.zeros(n1 + 1))
+    G = _guard_values(ode, x, v, np.zeros(n1 + 1), ls.Ca @ U)
     rows = G[:, 1:] - G[:, :1]
     rows[:, -1] = G[:, -1]
     return rows
@@ -842,9 +860,9 @@ def _missed_guard(ode: ReducedODE, guards: list[_Guard], sol, arm_at, rtol: floa
 
     def values(tt: np.ndarray):
         x, v, a, _ = ode.motion(tt, sol.sol(tt))
-        g = _guard_values(ode, x, v, tt)
-        up = _guard_values(ode, x + e * v, v + e * a, tt)
-        down = _guard_values(ode, x - e * v, v - e * a, tt)
+        g = _guard_values(ode, x, v, tt, a)
+        up = _guard_values(ode, x + e * v, v + e * a, tt, a)
+        down = _guard_values(ode, x - e * v, v - e * a, tt, a)
         return g, (up - down) / (2 * e)
 
     G, R = values(ts)
@@ -891,8 +909,8 @@ def _together(ode: ReducedODE, guards: list[_Guard], fired: list[_Guard], sol) -
     if not fired or len(sol.t) < 2:
         return []
     ts = sol.t[-2:]
-    x, v, _, _ = ode.motion(ts, sol.y[:, -2:])
-    g = _guard_values(ode, x, v, ts)
+    x, v, a, _ = ode.motion(ts, sol.y[:, -2:])
+    g = _guard_values(ode, x, v, ts, a)
     near = (g[:, 0] > 0) & (np.abs(g[:, 1]) <= 1e-9 * g[:, 0])
     return [gd for gd, k in zip(guards, near) if k and gd not in fired]
 
@@ -910,8 +928,8 @@ def _guard_events(ode: ReducedODE, guards: list[_Guard], arm_at, window: float) 
     def values(t, y):
         key = (t, y.tobytes())
         if last.get("key") != key:
-            x, v, _, _ = ode.motion(np.array([t]), y[:, None])
-            last["key"], last["g"] = key, _guard_values(ode, x, v, np.array([t]))[:, 0]
+            x, v, a, _ = ode.motion(np.array([t]), y[:, None])
+            last["key"], last["g"] = key, _guard_values(ode, x, v, np.array([t]), a)[:, 0]
         return last["g"]
 
     out = []

@@ -4,6 +4,7 @@ from netsim.elements import (  # noqa: F401  (registration)
     contact,
     crush,
     dampers,
+    friction,
     hysteresis,
     impact,
     linear,

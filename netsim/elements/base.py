@@ -38,6 +38,14 @@ vectorised numpy calls, never a Python loop per element.  A subclass declares:
     linear for a piecewise-linear element), so the run is a sequence of smooth segments; see
     :mod:`netsim.solve`.  ``depends`` says which instances act through deflection and rate in
     the present modes (an open contact acts through neither).
+12. Optionally, **rigid joints**: ``joined`` names the instances that join their ``from`` and
+    ``to`` nodes rigidly in the present modes (a stuck friction); the assembler contracts them
+    as it does rigid links, at the nodes' present separation (:meth:`DAE.rejoined
+    <netsim.assemble.DAE.rejoined>`), and ``bind`` gives the element the joints' forces,
+    from the balance.  ``joins`` says which instances may ever do so (checked at assembly).
+    Guards that need the accelerations (a joint's force) set ``guards_use_acceleration``;
+    ``strict_guards`` makes a guard below zero at the start of a segment fire whatever its
+    slope (a mode the motion does not admit there: a stuck friction beyond its static limit).
 
 :class:`TwoNodeElement` implements 7-9 from a scalar constitutive law ``law(d, rate, z, t)``, so a
 new spring or damper type is a parameter list and one or two formulas.  Third-party packages add
@@ -137,6 +145,8 @@ class Element:
     declared_states: ClassVar[tuple[Output, ...]] = ()
     modes: ClassVar[tuple[str, ...]] = ()
     n_guards: ClassVar[int] = 0
+    guards_use_acceleration: ClassVar[bool] = False
+    strict_guards: ClassVar[bool] = False
 
     @property
     def time_invariant(self) -> bool:
@@ -182,6 +192,15 @@ class Element:
             np.full(n, self.deflection_dependent, dtype=bool),
             np.full(n, self.rate_dependent, dtype=bool),
         )
+
+    def joined(self) -> np.ndarray:
+        """Instances that join their first two nodes rigidly in the present modes, bools."""
+        return np.zeros(len(self), dtype=bool)
+
+    @classmethod
+    def joins(cls, params: dict[str, Any]) -> bool:
+        """Whether an instance of SI parameter values ``params`` may ever join its nodes."""
+        return False
 
     def start_modes(self, x: np.ndarray, v: np.ndarray) -> None:
         """Set ``held`` from the initial node positions and velocities (n_nodes,)."""

@@ -30,11 +30,14 @@ class RigidLink(TwoNodeElement):
     def __init__(self, names, nodes, params, n_nodes):
         super().__init__(names, nodes, params, n_nodes)
         self._link_forces: Callable[..., np.ndarray] | None = None
+        self.bound_to: Any = None
 
-    def bind(self, link_forces: Callable[..., np.ndarray]) -> None:
-        """Give the link the function of the assembled network that computes its forces [N]
-        from the motion: ``link_forces(x, v, a, t)`` -> (n_instances, k)."""
+    def bind(self, link_forces: Callable[..., np.ndarray], owner: Any = None) -> None:
+        """Give the link the function of the assembled network ``owner`` (the DAE of the
+        present modes) that computes its forces [N] from the motion: ``link_forces(x, v, a,
+        t)`` -> (n_instances, k)."""
         self._link_forces = link_forces
+        self.bound_to = owner
 
     def law(self, d, rate, z, t):
         return np.zeros_like(d)
