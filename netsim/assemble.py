@@ -165,10 +165,28 @@ class DAE:
         master_of_group = dict(zip(group[order[first]], order[first]))
         master = np.array([master_of_group[k] for k in group], dtype=np.int64)
         parent, slaves, child, sign = _link_tree(n, ends, master)
-        offset = x - x[master]
+        offset = self._offsets(master, x, static)
         P = sp.csr_matrix((np.ones(n), (idx, master)), shape=(n, n))
         links = Links(names, master, offset, parent, slaves, child, sign, P, M_raw.tocsr())
         return replace(self, links=links, M=(P.T @ M_raw @ P).tocsr(), mass=P.T @ mass_raw)
+
+    @staticmethod
+    def _offsets(master: np.ndarray, x: np.ndarray, static: Links | None) -> np.ndarray:
+        """Every node's offset [m] from its ``master`` at positions ``x``: the model's own
+        where a rigid link holds it to the same master (exactly as given), else the present
+        separation."""
+        offset = x - x[master]
+        if static is not None:
+            same = static.master == master
+            offset[same] = static.offset[same]
+        return offset
+
+    def joint_key(self, x: np.ndarray) -> bytes:
+        """The present separations [m] at positions ``x`` of the node pairs that the present
+        modes' joints hold (a cache key with ``mode_key``: a reduction of these modes holds
+        them at the separation it was entered at)."""
+        ends, _ = self.joints()
+        return (x[ends[:, 0]] - x[ends[:, 1]]).tobytes()
 
     def bind_links(self) -> None:
         """Give every element that reports the force of a rigid link or joint (a ``bind``

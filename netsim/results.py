@@ -220,6 +220,7 @@ def _merge_rebounds(segments, data, t):
 
 
 def _group_outputs(ode: ReducedODE, group: Any, x, v, a, z, t) -> dict[str, np.ndarray]:
+    ode.dae.bind_links()  # a link's (or stuck friction's) force is that of the segment's modes
     for g, sl in ode.dae.element_slices:
         if g is group:
             zg = z[sl].reshape(len(g), g.n_states, x.shape[1])

@@ -340,7 +340,7 @@ def _run_segments(ode, t_end, t_out, method, rtol, atol, builtin, events, progre
     # the caller's reduced system serves its own modes, and a run that comes back to them
     # restarts it: give its initial state back at the end
     first, given = ode, (ode.y0.copy(), dae.x0.copy(), ode._u_last.copy())
-    cache = {dae.mode_key(): ode}
+    cache = {(dae.mode_key(), dae.joint_key(dae.x0)): ode}
     segments: list = []
     transitions: list[Transition] = []
     used: list[str] = []
@@ -448,7 +448,8 @@ def _switch(ode, cache, fired, t0, x, v, z, E, transitions) -> ReducedODE:
             old = last.old
         if old != new:
             transitions.append(Transition(float(t0), g.names[gd.i], old, new))
-    key = ode.dae.mode_key()
+    # a joint (a stuck friction) holds its nodes where they were when it stuck
+    key = (ode.dae.mode_key(), ode.dae.joint_key(x))
     nxt = cache.get(key)
     if nxt is None:
         nxt = cache[key] = ReducedODE(ode.dae.in_present_modes(x, v), park=True)
