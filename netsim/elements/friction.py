@@ -88,6 +88,7 @@ class Friction(TwoNodeElement):
         self._const = np.array([[0.0 if callable(f) else float(f)] for f in values])
         self._link_forces: Callable[..., np.ndarray] | None = None
         self.bound_to: Any = None
+        self.held["mode"][self._reg] = REGULARISED
 
     @classmethod
     def check_values(cls, params: dict[str, Any]) -> str | None:
@@ -138,7 +139,7 @@ class Friction(TwoNodeElement):
 
     # -- modes ------------------------------------------------------------------------------
     def joined(self) -> np.ndarray:
-        return self.mode == STICK
+        return (self.mode == STICK) & ~self._reg
 
     def depends(self):
         return np.zeros(len(self), dtype=bool), self.mode == REGULARISED
