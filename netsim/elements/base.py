@@ -92,10 +92,11 @@ class Parameter:
             return None
         if not np.isfinite(value):
             return f"{self.name} must be finite, got {value}"
+        unit = f" {self.unit}" if self.unit else ""  # a coefficient has none
         if self.positive and value <= 0:
-            return f"{self.name} must be > 0 {self.unit}, got {value:g}"
+            return f"{self.name} must be > 0{unit}, got {value:g}"
         if self.minimum is not None and value < self.minimum:
-            return f"{self.name} must be >= {self.minimum:g} {self.unit}, got {value:g}"
+            return f"{self.name} must be >= {self.minimum:g}{unit}, got {value:g}"
         return None
 
 
