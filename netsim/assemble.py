@@ -147,7 +147,9 @@ class DAE:
         if static is not None:  # a link's ends: its end away from the master, and its parent
             child = static.child
             other = static.parent[child]
-            ends.insert(0, np.where(static.sign[:, None] > 0, np.c_[child, other], np.c_[other, child]))
+            ends.insert(
+                0, np.where(static.sign[:, None] > 0, np.c_[child, other], np.c_[other, child])
+            )
             names = static.names + names
         ends = np.vstack(ends).astype(np.int64)
         held = self.fixed.copy()

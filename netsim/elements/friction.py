@@ -1,4 +1,4 @@
-"""Coulomb friction between two nodes, with exact stick and slip modes (SI, signs as in ``base``)."""
+"""Coulomb friction between two nodes, exact stick and slip modes (SI, signs as in ``base``)."""
 
 from __future__ import annotations
 
