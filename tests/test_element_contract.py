@@ -19,6 +19,8 @@ def value(p):
         return BOUNDED[p.name]
     if p.kind == "curve":
         return ([0.0, 1.0], [0.0, 4e5])
+    if p.name == "N":  # a normal force (friction) is >= 0
+        return 5e3
     if p.kind == "function" or p.name == "F":
         return -1e3
     return {"kg": 10.0, "N": 2e5}.get(p.unit, 4e5 if p.unit == "N/m" else 2e3)
