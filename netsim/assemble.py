@@ -22,6 +22,14 @@ naming the nodes: links that close a loop (their forces would be undetermined), 
 with two fixed or prescribed nodes (a loop with the ground, or two given motions), members whose
 given ``v0`` differ, and elements with internal states on a following node (the link's force is
 taken from the balance of those nodes).
+
+Elements may also join two nodes rigidly in some of their modes (a stuck ``friction``:
+``Element.joined``).  :meth:`DAE.in_present_modes` contracts those *joints* on top of the
+model's rigid links, each at its nodes' separation when it formed, so the two move exactly
+together for the mode's duration; a joint's force is a link force of that DAE, from the
+balance (:meth:`DAE.bind_links` hands it to the element).  :func:`check_links` refuses
+joints that could close a loop, join two fixed or prescribed nodes, act on a zero-mass node,
+or make a node with a stateful element follow another.
 """
 
 from __future__ import annotations
