@@ -30,8 +30,10 @@ defaults in ``netsim schema`` without a second description anywhere.
 
 from __future__ import annotations
 
+import contextlib
 import difflib
 import functools
+import gc
 import keyword
 import math
 import os
@@ -39,7 +41,7 @@ import re
 import stat
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, Literal, NoReturn
+from typing import Annotated, Any, Literal
 
 import numpy as np
 import yaml
@@ -262,70 +264,28 @@ class _Refused(Exception):
         self.message, self.mark = message, mark
 
 
-class _PlainComposer(yaml.composer.Composer):
-    """The YAML composer, refusing what plain data does not need before it is built: aliases
-    (a self-referencing one never ends, a "billion laughs" one takes gigabytes), tags other
-    than the plain ones, and nesting deeper than MAX_DEPTH."""
-
-    _depth = 0
-
-    def compose_node(self, parent, index):
-        event = self.peek_event()
-        if isinstance(event, yaml.AliasEvent):
-            raise _Refused(
-                f"YAML alias '*{event.anchor}' is not allowed in a model file (write the value "
-                "out where it is used)",
-                event.start_mark,
-            )
-        tag = getattr(event, "tag", None)
-        if tag not in (None, "!") and tag not in _PLAIN_TAGS:
-            shown = tag.replace("tag:yaml.org,2002:", "!!")
-            raise _Refused(
-                f"YAML tag '{shown}' is not allowed in a model file (write plain numbers, text, "
-                "lists and mappings; quote text that starts with '!')",
-                event.start_mark,
-            )
-        self._depth += 1
-        try:
-            if self._depth > MAX_DEPTH:
-                raise _Refused(
-                    f"nesting deeper than {MAX_DEPTH} levels (a model file needs 4)",
-                    event.start_mark,
-                )
-            return super().compose_node(parent, index)
-        finally:
-            self._depth -= 1
-
-
 class _PythonLoader(
-    yaml.reader.Reader,
-    yaml.scanner.Scanner,
-    yaml.parser.Parser,
-    _PlainComposer,
-    SafeConstructor,
-    Resolver,
+    yaml.reader.Reader, yaml.scanner.Scanner, yaml.parser.Parser, SafeConstructor, Resolver
 ):
-    """PyYAML's pure-Python scanner and parser under the limited composer."""
+    """PyYAML's pure-Python scanner and parser (the events), resolver and safe constructor."""
 
     def __init__(self, text: str) -> None:
         yaml.reader.Reader.__init__(self, text)
         yaml.scanner.Scanner.__init__(self)
         yaml.parser.Parser.__init__(self)
-        _PlainComposer.__init__(self)
         SafeConstructor.__init__(self)
         Resolver.__init__(self)
 
 
 _Loader: type = _PythonLoader
-try:  # libyaml scans and parses in C (10x faster); the composing stays in Python, with its limits
+try:  # libyaml scans and parses in C (10x faster); the events are composed by _compose
     from yaml.cyaml import CParser as _CParser
 
-    class _CLoader(_PlainComposer, _CParser, SafeConstructor, Resolver):
-        """libyaml's scanner and parser under the limited composer."""
+    class _CLoader(_CParser, SafeConstructor, Resolver):
+        """libyaml's scanner and parser (the events), PyYAML's resolver and safe constructor."""
 
         def __init__(self, text: str) -> None:
             _CParser.__init__(self, text)
-            _PlainComposer.__init__(self)
             SafeConstructor.__init__(self)
             Resolver.__init__(self)
 
@@ -375,6 +335,20 @@ def _read_text(path: Path) -> str:
     return text
 
 
+@contextlib.contextmanager
+def _no_gc():
+    """Pause the cyclic garbage collector: a parse allocates millions of containers and no
+    cycles, and every generational collection would walk all of them again (it made reading a
+    100,000-element model grow faster than its size)."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
 def parse_yaml(text: str, source: str) -> tuple[Any, dict[tuple, int]]:
     """Plain data of one YAML document, and key path -> 1-based line of every key and item.
 
@@ -383,7 +357,8 @@ def parse_yaml(text: str, source: str) -> tuple[Any, dict[tuple, int]]:
     """
     loader = _Loader(text)
     try:
-        root = loader.get_single_node()
+        with _no_gc():
+            data, lines, refusal = _compose(loader, source)
     except _Refused as exc:
         raise NetsimError(exc.message, f"{source}:{exc.mark.line + 1}") from None
     except yaml.YAMLError as exc:
@@ -401,45 +376,196 @@ def parse_yaml(text: str, source: str) -> tuple[Any, dict[tuple, int]]:
         ) from None
     finally:
         loader.dispose()
+    if refusal is not None:
+        raise refusal
+    return data, lines
+
+
+_KEY = object()  # a mapping's frame waits for a key
+_SEQUENCE = object()  # the frame of a sequence
+_CONSTRUCTED = _PLAIN_TAGS - {"tag:yaml.org,2002:str"}
+_ATOMS = {f"tag:yaml.org,2002:{t}" for t in ("int", "float", "bool", "null")}
+
+
+def _compose(loader, source: str) -> tuple[Any, dict[tuple, int], NetsimError | None]:
+    """(data, lines, refusal of the data) from the parser's events, in one pass: a stack of the
+    open collections, no tree of nodes.
+
+    What plain data does not need is refused at its event by :func:`_check` (``_Refused``),
+    before anything is built.  The data's own refusals (a list or mapping as a key, a duplicate
+    key, a scalar its tag cannot read) are those of the first in document order, returned
+    rather than raised: a refusal of the stream found later comes first, as when the whole
+    document was composed before it was built.
+    """
+    get = loader.get_event
+    resolve = loader.resolve
     lines: dict[tuple, int] = {}
+    anchors: dict[str, Any] = {}  # anchor -> start mark of its node
+    atoms: dict[tuple, Any] = {}  # (tag, text) -> number, boolean or null
+    plain: dict[str, Any] = {}  # a plain scalar's value: a function of its text alone
+    refusal: NetsimError | None = None
+    data: Any = None
 
-    def refuse(message: str, node, path: tuple) -> NoReturn:
-        where = f"{source}:{node.start_mark.line + 1}"
-        raise NetsimError(message, f"{where} {'.'.join(map(str, path))}" if path else where)
+    def value_of(ev, *path: Any) -> Any:
+        """The scalar of ``ev`` at key ``path`` (a tuple made only for a refusal)."""
+        nonlocal refusal
+        tag, value = ev.tag, ev.value
+        if tag is None or tag == "!":
+            tag = resolve(yaml.ScalarNode, value, ev.implicit)
+        if tag not in _CONSTRUCTED:
+            return value  # text, and what YAML 1.1 would make a date or a merge key
+        try:
+            return _construct(loader, atoms, tag, ev)
+        except Exception:  # what a scalar's constructor raises is not ours to know
+            kind = tag.rsplit(":", 1)[-1]
+            where = path[0] + path[1:]
+            refusal = _refusal(f"cannot read {shorten(value)} as {kind}", ev, where, source)
 
-    def build(node, path: tuple) -> Any:
-        if isinstance(node, yaml.MappingNode):
-            out: dict[str, Any] = {}
-            seen: dict[str, int] = {}
-            for key, value in node.value:
-                if not isinstance(key, yaml.ScalarNode):
-                    refuse("a mapping key must be a name, not a list or mapping", key, path)
-                k = key.value  # keys are names: "1" or "yes" stay text
-                line = key.start_mark.line + 1
-                if k in seen:
-                    raise NetsimError(
-                        f"duplicate key '{k}' (first at line {seen[k]}); names must be unique",
-                        f"{source}:{line} {'.'.join(map(str, (*path, k)))}",
-                    )
-                seen[k] = line
-                lines[(*path, k)] = line
-                out[k] = build(value, (*path, k))
-            return out
-        if isinstance(node, yaml.SequenceNode):
-            items = []
-            for i, item in enumerate(node.value):
-                lines[(*path, i)] = item.start_mark.line + 1
-                items.append(build(item, (*path, i)))
-            return items
-        if node.tag in _PLAIN_TAGS - {"tag:yaml.org,2002:str"}:
-            try:
-                return loader.construct_object(node)
-            except Exception:  # what a scalar's constructor raises is not ours to know
-                kind = node.tag.rsplit(":", 1)[-1]
-                refuse(f"cannot read {shorten(node.value)} as {kind}", node, path)
-        return node.value  # text, and what YAML 1.1 would make a date or a merge key
+    get()  # STREAM-START
+    if isinstance(loader.peek_event(), yaml.StreamEndEvent):
+        get()
+        return None, lines, None
+    document = get()  # DOCUMENT-START
+    # the open collections, innermost last: [container (None once refused), key path, state],
+    # the state _SEQUENCE, or for a mapping _KEY (a key comes next) or the key of the value
+    stack: list[list] = []
+    ev = get()
+    while True:
+        cls = type(ev)
+        if cls is _MAP_END or cls is _SEQ_END:
+            stack.pop()
+            if not stack:
+                break
+            ev = get()
+            continue
+        if cls is _ALIAS or ev.tag is not None or ev.anchor is not None or len(stack) >= MAX_DEPTH:
+            _check(ev, anchors, len(stack))
+        if not stack:  # the root
+            if cls is _SCALAR:
+                data = value_of(ev, ())
+                break
+            data = {} if cls is _MAP_START else []
+            stack.append([data, (), _KEY if cls is _MAP_START else _SEQUENCE])
+            ev = get()
+            continue
+        frame = stack[-1]
+        parent, ppath, state = frame
+        if refusal is not None:  # only the stream's own refusals are looked for now
+            if cls is not _SCALAR:
+                stack.append([None, ppath, _SEQUENCE])
+            ev = get()
+            continue
+        if state is _KEY:
+            if cls is not _SCALAR:
+                refusal = _refusal(
+                    "a mapping key must be a name, not a list or mapping", ev, ppath, source
+                )
+                stack.append([None, ppath, _SEQUENCE])
+                ev = get()
+                continue
+            k = ev.value  # keys are names: "1" or "yes" stay text
+            path = ppath + (k,)
+            if k in parent:
+                refusal = NetsimError(
+                    f"duplicate key '{k}' (first at line {lines[path]}); names must be unique",
+                    f"{source}:{ev.start_mark.line + 1} {'.'.join(map(str, path))}",
+                )
+            else:
+                lines[path] = ev.start_mark.line + 1
+                frame[2] = k
+            ev = get()
+            continue
+        if state is _SEQUENCE:
+            slot = len(parent)
+            lines[ppath + (slot,)] = ev.start_mark.line + 1
+        else:
+            slot = state
+            frame[2] = _KEY
+        if cls is _SCALAR:
+            if ev.tag is None and ev.implicit[0]:  # a plain scalar: its value is its text's
+                value = plain.get(ev.value, _KEY)
+                if value is _KEY:
+                    value = value_of(ev, ppath, slot)
+                    if refusal is None:
+                        plain[ev.value] = value
+            else:
+                value = value_of(ev, ppath, slot)
+        else:
+            value = {} if cls is _MAP_START else []
+            stack.append([value, ppath + (slot,), _KEY if cls is _MAP_START else _SEQUENCE])
+        if state is _SEQUENCE:
+            parent.append(value)
+        else:
+            parent[slot] = value
+        ev = get()
+    get()  # DOCUMENT-END
+    ev = get()
+    if not isinstance(ev, yaml.StreamEndEvent):
+        raise yaml.composer.ComposerError(
+            "expected a single document in the stream",
+            document.start_mark,
+            "but found another document",
+            ev.start_mark,
+        )
+    return data, lines, refusal
 
-    return (None if root is None else build(root, ())), lines
+
+_SCALAR, _ALIAS = yaml.ScalarEvent, yaml.AliasEvent
+_MAP_START, _MAP_END = yaml.MappingStartEvent, yaml.MappingEndEvent
+_SEQ_END = yaml.SequenceEndEvent
+
+
+def _check(ev, anchors: dict[str, Any], depth: int) -> None:
+    """Refuse, at the node that ``ev`` starts (``depth`` collections deep), what plain data
+    does not need, before it is built: aliases (a self-referencing one never ends, a "billion
+    laughs" one takes gigabytes), tags other than the plain ones and nesting deeper than
+    MAX_DEPTH; and, as PyYAML's composer does, a duplicate anchor (else: the anchor is kept)."""
+    if type(ev) is _ALIAS:
+        raise _Refused(
+            f"YAML alias '*{ev.anchor}' is not allowed in a model file (write the value out "
+            "where it is used)",
+            ev.start_mark,
+        )
+    tag = ev.tag
+    if tag is not None and tag != "!" and tag not in _PLAIN_TAGS:
+        shown = tag.replace("tag:yaml.org,2002:", "!!")
+        raise _Refused(
+            f"YAML tag '{shown}' is not allowed in a model file (write plain numbers, text, "
+            "lists and mappings; quote text that starts with '!')",
+            ev.start_mark,
+        )
+    if depth >= MAX_DEPTH:
+        raise _Refused(
+            f"nesting deeper than {MAX_DEPTH} levels (a model file needs 4)", ev.start_mark
+        )
+    anchor = ev.anchor
+    if anchor is not None:
+        if anchor in anchors:
+            raise yaml.composer.ComposerError(
+                f"found duplicate anchor {anchor!r}; first occurrence",
+                anchors[anchor],
+                "second occurrence",
+                ev.start_mark,
+            )
+        anchors[anchor] = ev.start_mark
+
+
+def _refusal(message: str, event, path: tuple, source: str) -> NetsimError:
+    """The refusal of the node that ``event`` starts, at key ``path``."""
+    where = f"{source}:{event.start_mark.line + 1}"
+    return NetsimError(message, f"{where} {'.'.join(map(str, path))}" if path else where)
+
+
+def _construct(loader, atoms: dict[tuple, Any], tag: str, event) -> Any:
+    """The value of a scalar that is not text, by PyYAML's safe constructor; numbers, booleans
+    and nulls once per (tag, text): a model repeats the same few many times."""
+    node = yaml.ScalarNode(tag, event.value, event.start_mark, event.end_mark)
+    if tag not in _ATOMS:  # !!seq or !!map on a scalar: what SafeConstructor makes of it
+        return loader.construct_object(node)
+    key = (tag, event.value)
+    if key not in atoms:
+        atoms[key] = loader.yaml_constructors[tag](loader, node)
+    return atoms[key]
 
 
 @dataclass
