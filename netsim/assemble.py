@@ -41,6 +41,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.csgraph as csgraph
 
+from netsim.bulk import paused_gc
 from netsim.elements.base import DENSE_LIMIT, Element
 from netsim.elements.rigid import RigidLink
 from netsim.errors import NetsimError, ReductionError
@@ -660,6 +661,11 @@ def _contract(net: Network) -> tuple[Links, np.ndarray, np.ndarray] | None:
 def assemble(net: Network) -> DAE:
     """Write the DAE of ``net``: node arrays, element groups, mass matrix and structure, with
     its rigid links contracted (see the module docstring)."""
+    with paused_gc():  # one pass over every element: see netsim.bulk
+        return _assemble(net)
+
+
+def _assemble(net: Network) -> DAE:
     if not net.nodes:
         raise NetsimError(f"network '{net.name}' has no nodes")
     names = list(net.nodes)

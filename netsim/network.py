@@ -7,6 +7,7 @@ Units are SI throughout (kg, m, m/s, N, N/m, N s/m); the unit-aware front end is
 from __future__ import annotations
 
 import difflib
+import functools
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -251,6 +252,12 @@ def _motion(name: str, prescribed: Any, fixed: bool, x0, v0):
     return motion
 
 
+@functools.cache
+def _declared(cls: type[Element]) -> dict[str, Any]:
+    """The parameters of an element type by name (a type's declaration never changes)."""
+    return {p.name: p for p in cls.parameters}
+
+
 def check_params(name: str, cls: type[Element], given: dict[str, Any]) -> dict[str, Any]:
     """Complete ``given`` with defaults and check names and bounds; return the SI values.
 
@@ -262,9 +269,9 @@ def check_params(name: str, cls: type[Element], given: dict[str, Any]) -> dict[s
     to the working directory) or object, whose unit is checked, or any callable of t [s]
     (:mod:`netsim.timefunc`).
     """
-    declared = {p.name: p for p in cls.parameters}
-    extra = sorted(set(given) - set(declared))
-    if extra:
+    declared = _declared(cls)
+    if not given.keys() <= declared.keys():
+        extra = sorted(set(given) - set(declared))
         raise NetsimError(
             f"element '{name}' ({cls.type_name}): unknown parameter '{extra[0]}' "
             f"(parameters: {', '.join(declared) or 'none'})"
@@ -296,6 +303,8 @@ def check_params(name: str, cls: type[Element], given: dict[str, Any]) -> dict[s
                     f"element '{name}' ({cls.type_name}): {key_path((pname, *exc.path))}: "
                     f"{exc.message}"
                 ) from None
+        elif type(value) is float:
+            pass  # SI already (a model file's values come so)
         elif isinstance(value, str):
             try:
                 value = to_si(value, par.unit)

@@ -30,10 +30,8 @@ defaults in ``netsim schema`` without a second description anywhere.
 
 from __future__ import annotations
 
-import contextlib
 import difflib
 import functools
-import gc
 import keyword
 import math
 import os
@@ -60,6 +58,7 @@ from yaml.resolver import Resolver
 
 from netsim import curves, timefunc
 from netsim.assemble import check_links
+from netsim.bulk import paused_gc
 from netsim.elements import element_types
 from netsim.errors import KeyPathError, NetsimError, ReductionError
 from netsim.network import Network
@@ -335,20 +334,6 @@ def _read_text(path: Path) -> str:
     return text
 
 
-@contextlib.contextmanager
-def _no_gc():
-    """Pause the cyclic garbage collector: a parse allocates millions of containers and no
-    cycles, and every generational collection would walk all of them again (it made reading a
-    100,000-element model grow faster than its size)."""
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if enabled:
-            gc.enable()
-
-
 def parse_yaml(text: str, source: str) -> tuple[Any, dict[tuple, int]]:
     """Plain data of one YAML document, and key path -> 1-based line of every key and item.
 
@@ -357,7 +342,7 @@ def parse_yaml(text: str, source: str) -> tuple[Any, dict[tuple, int]]:
     """
     loader = _Loader(text)
     try:
-        with _no_gc():
+        with paused_gc():  # millions of containers, no cycles: see netsim.bulk
             data, lines, refusal = _compose(loader, source)
     except _Refused as exc:
         raise NetsimError(exc.message, f"{source}:{exc.mark.line + 1}") from None
@@ -593,7 +578,10 @@ class Model:
     def quantity(self, value: Any, unit: str, *path: Any) -> float:
         """``value`` (number, quantity string or parameter name) in SI ``unit``; errors name
         the key ``path`` with its file:line."""
-        return self._quantity_at(value, unit, self.where(*path))
+        try:
+            return self._si(value, unit)
+        except NetsimError as exc:  # the place is looked up for a message only
+            raise exc.located(self.where(*path)) from None
 
     def _quantity_at(self, value: Any, unit: str, where: str) -> float:
         try:
@@ -675,6 +663,10 @@ class Model:
     # -- building -------------------------------------------------------------------------------
     def network(self) -> Network:
         """The :class:`Network` this file describes (SI values, checked)."""
+        with paused_gc():
+            return self._network()
+
+    def _network(self) -> Network:
         spec = self.spec
         net = Network(spec.name, spec.description)
         types = element_types()
@@ -708,9 +700,10 @@ class Model:
                 "873 kg, v0: 10 m/s})",
                 self.where("nodes"),
             )
+        fields = {t: [_port_field(p) for p in cls.ports] for t, cls in types.items()}
         for name, el in spec.elements.items():
             cls = types[el.type]
-            ports = [getattr(el, _port_field(p)) for p in cls.ports]
+            ports = [getattr(el, f) for f in fields[el.type]]
             for port, node in zip(cls.ports, ports):
                 if node not in spec.nodes:
                     close = difflib.get_close_matches(node, list(spec.nodes), n=1)
@@ -987,7 +980,8 @@ def from_dict(
             "a model file must be a mapping with name, nodes, elements, simulate", source
         )
     try:
-        spec = model_spec_class().model_validate(data)
+        with paused_gc():  # a model instance per node and element: see netsim.bulk
+            spec = model_spec_class().model_validate(data)
     except ValidationError as exc:
         # An unknown key is usually a misspelt required one: report it first, with the hint.
         errors = exc.errors()

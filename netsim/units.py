@@ -17,9 +17,11 @@ Where an acceleration is expected, the unit ``g`` (also ``gn``, ``g0``) is the s
 9.80665 m/s^2, as crash data write it (``"-20 g"``); elsewhere pint reads ``g`` as the gram.
 
 Only the unit text goes to pint (``parse_units``), and its conversion factor to the target unit
-is cached, so a fit that reads the same units thousands of times parses each once.  The pint
-registry is built on first use (its parsed definitions cached on disk), so a model given in
-plain numbers never pays for it.
+is cached, so a fit that reads the same units thousands of times parses each once; so are the
+grammar's verdict on a unit text and the SI value of a quantity string, so a model of 100,000
+elements that writes ``1 kg`` on every node reads it once.  The pint registry is built on first
+use (its parsed definitions cached on disk), so a model given in plain numbers never pays for
+it.
 """
 
 from __future__ import annotations
@@ -83,6 +85,7 @@ def split_quantity(text: str) -> tuple[float, str]:
     return float(m.group()), unit
 
 
+@functools.lru_cache(maxsize=4096)
 def _unit_ok(unit: str) -> bool:
     """True when ``unit`` follows the ``unit`` rule of the grammar (a token state machine)."""
     tokens = []
@@ -182,6 +185,11 @@ def unit_factor(unit: Any, target: str) -> float:
 
 def to_si(value: Any, unit: str) -> float:
     """``value`` (number or quantity string) in the SI unit ``unit`` (``""``: dimensionless)."""
+    kind = type(value)
+    if kind is float or kind is int:  # the common case first (not a bool: its type is bool)
+        return float(value)
+    if kind is str:
+        return _text_to_si(value, unit)
     if isinstance(value, bool):
         raise NetsimError(f"expected a quantity in {unit or 'no unit'}, got {value!r}")
     if isinstance(value, int | float):
@@ -190,6 +198,13 @@ def to_si(value: Any, unit: str) -> float:
         raise NetsimError(
             f"expected a number or a quantity such as '10 {unit}', got {shorten(value)}"
         )
+    return _text_to_si(value, unit)
+
+
+@functools.lru_cache(maxsize=65536)
+def _text_to_si(value: str, unit: str) -> float:
+    """:func:`to_si` of a quantity string (cached: a failure raises again, a success is a
+    float, the same every time)."""
     if len(value) <= MAX_QUANTITY_CHARS:
         try:
             return float(value)  # YAML 1.1 reads "1e5" as a string: a bare number is SI

@@ -55,6 +55,7 @@ types through the ``netsim.elements`` entry-point group; see :func:`element_type
 from __future__ import annotations
 
 import difflib
+import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -90,12 +91,12 @@ class Parameter:
             return None
         if self.kind == "curve":  # checked where it is read (netsim.curves)
             return None
-        if not np.isfinite(value):
+        if not (math.isfinite(value) if type(value) is float else np.isfinite(value)):
             return f"{self.name} must be finite, got {value}"
-        unit = f" {self.unit}" if self.unit else ""  # a coefficient has none
-        if self.positive and value <= 0:
-            return f"{self.name} must be > 0{unit}, got {value:g}"
-        if self.minimum is not None and value < self.minimum:
+        if (self.positive and value <= 0) or (self.minimum is not None and value < self.minimum):
+            unit = f" {self.unit}" if self.unit else ""  # a coefficient has none
+            if self.positive and value <= 0:
+                return f"{self.name} must be > 0{unit}, got {value:g}"
             return f"{self.name} must be >= {self.minimum:g}{unit}, got {value:g}"
         return None
 
