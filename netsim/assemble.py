@@ -34,6 +34,7 @@ or make a node with a stateful element follow another.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -286,8 +287,18 @@ class DAE:
     def n_states(self) -> int:
         return sum(g.n_states * len(g) for g in self.groups)
 
+    @functools.cached_property
+    def node_index(self) -> dict[str, int]:
+        """Node name -> its row in every node array (a dict: a list's index() is O(n), and
+        looking up every node so made results and events O(n^2))."""
+        return {name: i for i, name in enumerate(self.node_names)}
+
     def index(self, node: str) -> int:
-        return self.node_names.index(node)
+        """Row of ``node`` in every node array (ValueError for an unknown name)."""
+        try:
+            return self.node_index[node]
+        except KeyError:
+            raise ValueError(f"{node!r} is not a node of {self.name!r}") from None
 
     # -- evaluation ---------------------------------------------------------------------------
     # Node vectors x, v are (n_nodes, k) for k instants; t is (k,); z is the (n_z, k) stack of

@@ -40,7 +40,7 @@ class Snapshot:
     @staticmethod
     def check_target(ode: ReducedODE, target: str) -> None:
         """Raise a NetsimError unless ``target`` is a node or a two-node element (a crush)."""
-        if target in ode.dae.node_names:
+        if target in ode.dae.node_index:
             return
         idx = _element_index(ode)
         if target in idx and idx[target][0].nodes.shape[1] == 2:
@@ -61,9 +61,9 @@ class Snapshot:
 
     def rate(self, target: str) -> float:
         """Velocity of node ``target``, or deflection rate of two-node element ``target``."""
-        names = self.ode.dae.node_names
-        if target in names:
-            i = names.index(target)
+        index = self.ode.dae.node_index
+        if target in index:
+            i = index[target]
             r = self.ode.roles
             if i in r.inertial:  # cheap path: straight from the state vector
                 return float(self.y[self.ode.layout.v_I][int(np.flatnonzero(r.inertial == i)[0])])
@@ -77,7 +77,7 @@ class Snapshot:
     def accel(self, node: str) -> float:
         """Acceleration [m/s^2] of ``node`` (exact for inertial nodes, cheap)."""
         r = self.ode.roles
-        i = self.ode.dae.node_names.index(node)
+        i = self.ode.dae.node_index[node]
         if i in r.inertial:
             F = self.ode.complete(np.array([self.t]), self.y[:, None])[3]
             return float(self.ode.accelerations(F)[int(np.flatnonzero(r.inertial == i)[0]), 0])
@@ -86,9 +86,9 @@ class Snapshot:
     def __getitem__(self, key: str) -> float:
         name, _, q = key.rpartition(".")
         x, v, a, z = self._motion()
-        names = self.ode.dae.node_names
-        if name in names and q in ("x", "v", "a"):
-            return float({"x": x, "v": v, "a": a}[q][names.index(name)])
+        index = self.ode.dae.node_index
+        if name in index and q in ("x", "v", "a"):
+            return float({"x": x, "v": v, "a": a}[q][index[name]])
         idx = _element_index(self.ode)
         if name in idx:
             g, k = idx[name]
@@ -185,9 +185,9 @@ def _near(times: np.ndarray, t: float, t_end: float) -> bool:
 
 def _crush_at_switch(ode, target: str, sw: dict[str, np.ndarray]):
     """(crush [m], its rate [m/s], rate's derivative before and after [m/s^2]) at a switch."""
-    names = ode.dae.node_names
-    if target in names:
-        i = names.index(target)
+    index = ode.dae.node_index
+    if target in index:
+        i = index[target]
         return sw["x"][i], sw["v"][i], sw["a_before"][i], sw["a_after"][i]
     g, k = _element_index(ode)[target]
     p, q = g.nodes[k, 0], g.nodes[k, 1]
@@ -207,7 +207,7 @@ def _merge_rebounds(segments, data, t):
         a = data.get(f"{node}.a")
         floor = NOISE * float(np.max(np.abs(a), initial=0.0)) if a is not None else 0.0
         for ode, run, _ in segments[:-1]:
-            i = ode.dae.node_names.index(node)
+            i = ode.dae.node_index[node]
             t_s = run.stop[0]
             before = np.flatnonzero((t < t_s) & (np.abs(a) > floor)) if a is not None else []
             decelerating = run.switch["a_before"][i] < -floor or (len(before) and a[before[-1]] < 0)
