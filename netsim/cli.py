@@ -221,7 +221,9 @@ def summary(name: str, net, res) -> str:
     warnings and fallbacks."""
     lines = [
         f"{name}: {len(net.nodes)} nodes, {len(net.elements)} elements, "
-        f"method {res.info.get('method')}, t_end {res.t[-1]:g} s",
+        f"method {res.info.get('method')}"
+        + (f" ({res.info['method_reason']})" if "method_reason" in res.info else "")
+        + f", t_end {res.t[-1]:g} s",
         f"{'crush of':<12}{'max crush [m]':>15}{'at [ms]':>10}{'first peak [m]':>16}{'at [ms]':>10}"
         f"{'rebound v [m/s]':>17}{'at [ms]':>10}",
     ]
@@ -966,7 +968,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
             warned += [f"{model.spec.name}: {w}" for w in fr.warnings]
         settings = model.run_settings()
         ode = reduce(assemble(net))
-        method = auto_method(ode) if settings["method"] == "auto" else settings["method"]
+        method = settings["method"]
+        if method == "auto":
+            method = auto_method(ode, float(data.t[-1]), settings.get("rtol", 1e-9))
         res = simulate(
             ode,
             float(data.t[-1]),

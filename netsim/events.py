@@ -23,6 +23,7 @@ import numpy as np
 
 NOISE = 1e-9
 XTOL = 1e-15
+FTOL = 1e-14  # illinois: |f| at which a trial point is the root, relative to the bracket's
 TIE = 1e-9  # peaks within this fraction of the crush scale are equal: the first one counts
 
 
@@ -107,17 +108,23 @@ def illinois(
     xtol: float = XTOL,
     max_iter: int = 200,
     subset: bool = False,
+    noise: np.ndarray | float = 0.0,
 ) -> np.ndarray:
     """Roots of f in every bracket [a_k, b_k] at once (f(a) f(b) < 0), vectorised.
 
     ``f`` takes the array of trial points, one per bracket; with ``subset``, ``f(c, k)`` takes
     trial points ``c`` for the brackets ``k`` still open only (so that brackets that have
-    converged cost nothing more).  Illinois regula falsi converges superlinearly and never
+    converged cost nothing more).  ``noise``: per bracket, the |f| that round-off alone can
+    give (a trial point that small is the root: closer, f has no sign left to follow).
+    Illinois regula falsi converges superlinearly and never
     leaves its bracket; a bisection step every few iterations bounds the worst case.
     """
     a, b = np.array(a, dtype=float), np.array(b, dtype=float)
     fa, fb = np.array(fa, dtype=float), np.array(fb, dtype=float)
     tol = xtol * np.maximum(np.abs(b), b - a) + 1e-300
+    # a trial value this small puts the root within ~1e-14 of the bracket of it (f is about
+    # linear there): further steps only stall on round-off
+    small = np.maximum(FTOL * np.maximum(np.abs(fa), np.abs(fb)), noise)
     side = np.zeros(len(a), dtype=np.int8)
     for it in range(max_iter):
         k = np.flatnonzero((b - a) > tol)
@@ -134,7 +141,7 @@ def illinois(
             full = a.copy()
             full[k] = c
             fc = np.asarray(f(full), dtype=float)[k]
-        exact = fc == 0
+        exact = np.abs(fc) <= small[k]
         left = np.sign(fc) == np.sign(fak)  # root in [c, b]
         sk = side[k]
         a[k] = np.where(exact | left, c, ak)

@@ -74,7 +74,7 @@ from netsim.elements import element_types
 from netsim.errors import NetsimError
 from netsim.linear import is_lti
 from netsim.reduce import ReducedODE, reduce
-from netsim.solve import AUTO_DENSE_LIMIT, DIVERGED, METHODS
+from netsim.solve import DIVERGED, METHODS, choose_method
 
 if TYPE_CHECKING:  # the CLI's parser reads this module's defaults: keep its import light
     from netsim.pulse.metrics import Analysis
@@ -340,13 +340,13 @@ def _refuse_held(model: Model, params: list[str], v0: float, mass: float | None)
 
 
 # -- one evaluation: the fitted nodes' crush and acceleration at the data times ---------------
-def auto_method(ode: ReducedODE) -> str:
-    """The integration method a fit (and compare) uses for ``ode`` under ``auto``."""
+def auto_method(ode: ReducedODE, t_end: float, rtol: float) -> str:
+    """The integration method a fit (and compare) uses for ``ode`` under ``auto``: the exact
+    flow for every linear time-invariant network (whatever its size: a fit runs it hundreds of
+    times), else what ``simulate`` would choose (:func:`netsim.solve.choose_method`)."""
     if is_lti(ode):
         return "exact"
-    if ode.nz:
-        return "RK45"  # non-smooth internal-state laws stall LSODA (module docstring)
-    return "BDF" if len(ode.y0) > AUTO_DENSE_LIMIT else "LSODA"
+    return choose_method(ode, t_end, rtol)[0]
 
 
 def _state_space(ode: ReducedODE) -> tuple[np.ndarray, np.ndarray]:
@@ -453,7 +453,11 @@ class _Simulator:
         """Per fitted node: crush [m] and (if ``accel``) acceleration [m/s^2] at the times."""
         try:
             ode = reduce(assemble(self.model.with_overrides(self.assignments(values)).network()))
-            method = auto_method(ode) if self.requested == "auto" else self.requested
+            method = (
+                auto_method(ode, float(self.t[-1]), self.rtol)
+                if self.requested == "auto"
+                else self.requested
+            )
             self.method = method
             rows = {
                 n: int(np.flatnonzero(ode.roles.inertial == ode.dae.node_names.index(n))[0])

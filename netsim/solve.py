@@ -1,17 +1,10 @@
 """Integration of a reduced network, event location, and the checks a result must pass.
 
 Defaults (documented in the README): ``method="auto"``, ``rtol=1e-9``, ``atol=1e-12`` (on
-positions [m], velocities [m/s] and energies [J] alike).  ``auto`` picks
-
-* ``exact`` for a linear time-invariant network of up to ``AUTO_EXACT_LIMIT`` motion states
-  (every model of the paper): the exact flow of :mod:`netsim.linear`, exact to round-off
-  whatever the stiffness;
-* ``LSODA`` through ``solve_ivp`` for any other network of up to ``AUTO_DENSE_LIMIT`` states: it
-  switches by itself between a non-stiff Adams method and a stiff BDF method (given the
-  analytic Jacobian), so stiff nonlinear networks need no choice either; ``RK45`` when elements
-  have internal states (non-smooth laws such as yield, where LSODA can stall);
-* ``BDF`` through ``solve_ivp`` with the analytic *sparse* Jacobian for larger networks
-  (LSODA takes only dense Jacobians).
+positions [m], velocities [m/s] and energies [J] alike).  ``auto`` picks the exact flow of
+:mod:`netsim.linear` for linear time-invariant networks of up to ``AUTO_EXACT_LIMIT`` motion
+states (every model of the paper), and otherwise a time-stepper by stiffness
+(:func:`choose_method`).
 
 Any ``solve_ivp`` method name, or ``"exact"``, may be given instead.  Whatever the method, a
 result that is not finite, or whose energy balance error exceeds ``EXACT_ENERGY_TOL`` (exact;
@@ -68,6 +61,9 @@ STEPPER_ENERGY_FACTOR = 100.0
 DIVERGED = 1e30  # no lumped crash model moves 1e30 m: past this the run has blown up
 METHODS = ("auto", "exact", "LSODA", "BDF", "Radau", "RK45", "RK23", "DOP853")
 SUBSAMPLES = 4  # event samples per time step of a solve_ivp run
+# round-off of an event function evaluated from a time-stepper's dense output, relative to the
+# largest value it takes over the run: below it, the function's sign is noise
+ROUND_OFF = 1e-13
 LOOSE_ENERGY = 1e-4  # an accepted result whose balance is worse than this gets a warning
 MAX_RHS_CALLS = 5_000_000  # right-hand sides of one run: beyond, the solver has stalled
 
@@ -188,9 +184,9 @@ def simulate(
     for label, tol in (("rtol", rtol), ("atol", atol)):
         if isinstance(tol, bool) or not (np.isfinite(tol) and tol > 0):
             raise NetsimError(f"{label} must be a positive number, got {tol}")
-    chosen = _auto_method(ode) if method == "auto" else method
+    chosen, why = choose_method(ode, t_end, rtol) if method == "auto" else (method, "")
     if ode.dae.modal_groups and method == "auto":
-        chosen = "auto"  # chosen segment by segment, for the modes of each
+        chosen, why = "auto", ""  # chosen segment by segment, for the modes of each
     if chosen == "exact" and not is_lti(ode):
         raise NetsimError(
             "method 'exact' needs a linear, time-invariant network (no nonlinear elements, "
@@ -228,6 +224,8 @@ def simulate(
             "warnings": caught,
             "energy_checked": not unaccounted,
         }
+        if why and not attempt:
+            info["method_reason"] = why
         if len(segments) > 1:
             info["n_segments"] = len(segments)
         if attempt:
@@ -359,7 +357,7 @@ def _run_segments(ode, t_end, t_out, method, rtol, atol, builtin, events, progre
                     record = transitions if segments else []
                     ode = _switch(ode, cache, fired, t0, x, v, z, E, record)
                     continue
-            m = _auto_method(ode) if method == "auto" else method
+            m = _auto_method(ode, t_end - t0, rtol) if method == "auto" else method
             if m == "exact" and not is_lti(ode):
                 raise NetsimError(
                     "method 'exact' needs a linear, time-invariant network (no nonlinear "
@@ -1067,7 +1065,7 @@ def _locate_builtin_ivp(ode, run: _Run, builtin, sol, dense, run_end) -> None:
     Ys[:, ::SUBSAMPLES] = sol.y
     # events in chunks, so that their samples stay within a few tens of MB
     chunk = max(1, 4_000_000 // len(ts))
-    found = []  # (event, lo, hi, g_lo, g_hi)
+    found = []  # (event, lo, hi, g_lo, g_hi, round-off of g)
     first, last = np.empty(len(builtin)), np.empty(len(builtin))
     for lo in range(0, len(builtin), chunk):
         rows = np.arange(lo, min(lo + chunk, len(builtin)))
@@ -1075,9 +1073,10 @@ def _locate_builtin_ivp(ode, run: _Run, builtin, sol, dense, run_end) -> None:
         first[rows], last[rows] = VAL[:, 0], VAL[:, -1]
         for r, k in enumerate(rows):
             i, j = brackets(G[r], builtin[k].direction)
-            found += [(k, ts[a], ts[b], G[r, a], G[r, b]) for a, b in zip(i, j)]
+            noise = ROUND_OFF * float(np.max(np.abs(G[r]), initial=0.0))
+            found += [(k, ts[a], ts[b], G[r, a], G[r, b], noise) for a, b in zip(i, j)]
     if found:
-        ev, a, b, ga, gb = (np.array(col) for col in zip(*found))
+        ev, a, b, ga, gb, noise = (np.array(col) for col in zip(*found))
         cols = np.arange(len(ev))
         roots = illinois(
             lambda tt, k: table.values(tt, dense(tt), ev[k], cols[: len(k)])[0],
@@ -1086,6 +1085,7 @@ def _locate_builtin_ivp(ode, run: _Run, builtin, sol, dense, run_end) -> None:
             ga,
             gb,
             subset=True,
+            noise=noise,
         )
         values = table.values(roots, dense(roots), ev, cols)[1]
     else:
@@ -1129,14 +1129,65 @@ def _bare(ode: ReducedODE, ev: Event, t0: float = 0.0) -> Callable[[float, np.nd
     return lambda t, y: ev.function(t + t0, Snapshot(ode, t + t0, y))
 
 
-def _auto_method(ode: ReducedODE) -> str:
+def _auto_method(ode: ReducedODE, t_end: float = 1.0, rtol: float = 1e-9) -> str:
+    return choose_method(ode, t_end, rtol)[0]
+
+
+def choose_method(ode: ReducedODE, t_end: float, rtol: float) -> tuple[str, str]:
+    """(method, why) that ``auto`` uses for ``ode`` over a run of ``t_end`` [s] at ``rtol``.
+
+    The exact flow for a linear time-invariant network of up to ``AUTO_EXACT_LIMIT`` motion
+    states; RK45 when elements have internal states (non-smooth laws such as yield, where LSODA
+    can stall at the switch); LSODA for other networks of up to ``AUTO_EXACT_LIMIT`` states (it
+    switches between Adams and BDF itself, and its dense Jacobian is cheap there).  Above that,
+    by stiffness, not size: the eigenvalue of largest modulus of the Jacobian at the start
+    (:func:`fastest_mode`) limits an explicit method's step to about 3 / |lambda| for
+    stability.  Where that mode is a decay (|Re| > |Im|) much faster than the run
+    (|lambda| t_end > ``STIFF_SPAN``), following it explicitly would cost steps that accuracy
+    does not need: BDF with the sparse Jacobian.  Otherwise an explicit Runge-Kutta method
+    (DOP853 at rtol below 1e-7, RK45 above), which then takes no more steps than accuracy needs.
+    """
     if is_lti(ode) and ode.n_motion <= AUTO_EXACT_LIMIT:
-        return "exact"
-    if len(ode.y0) > AUTO_DENSE_LIMIT:
-        return "BDF"
-    # internal states (the elasto-plastic yield switch) are non-smooth: LSODA can stall at the
-    # switch for good (about one (k, F_y) pair in five), an explicit Runge-Kutta method steps it
-    return "RK45" if ode.nz else "LSODA"
+        return "exact", "linear time-invariant: the exact flow"
+    if ode.nz:
+        return "RK45", "elements with internal states (non-smooth laws)"
+    if len(ode.y0) <= AUTO_EXACT_LIMIT:
+        return "LSODA", "small: LSODA switches between stiff and non-stiff itself"
+    lam = fastest_mode(ode)
+    span = abs(lam) * t_end
+    if abs(lam.real) > abs(lam.imag) and span > STIFF_SPAN:
+        why = f"stiff: a decay of {-lam.real:.3g} 1/s, {span:.3g} times the run"
+        return "BDF", why
+    explicit = "DOP853" if rtol < 1e-7 else "RK45"
+    return explicit, f"not stiff: fastest mode {_complex_text(lam)} 1/s"
+
+
+#: |lambda| t_end above which a fast decaying mode makes a network stiff (``choose_method``)
+STIFF_SPAN = 100.0
+
+
+def fastest_mode(ode: ReducedODE) -> complex:
+    """The eigenvalue [1/s] of largest modulus of the motion Jacobian at the start: dense for up
+    to ``AUTO_DENSE_LIMIT`` states, else ARPACK on the sparse Jacobian (milliseconds); when
+    ARPACK does not converge, the Gershgorin bound, taken as a decay (the safe side: BDF)."""
+    import scipy.sparse.linalg as spla
+
+    n = ode.n_motion
+    J = ode.jac(0.0, ode.y0)[:n, :n].tocsr()
+    if n <= AUTO_DENSE_LIMIT:
+        lam = np.linalg.eigvals(J.toarray())
+        return complex(lam[np.argmax(np.abs(lam))])
+    try:
+        lam = spla.eigs(J, k=1, which="LM", tol=1e-3, maxiter=50 * n, return_eigenvectors=False)
+        return complex(lam[0])
+    except (spla.ArpackNoConvergence, spla.ArpackError):
+        return -complex(float(abs(J).sum(axis=1).max()))
+
+
+def _complex_text(lam: complex) -> str:
+    if lam.imag == 0:
+        return f"{lam.real:.3g}"
+    return f"{lam.real:.3g}{'+' if lam.imag > 0 else '-'}{abs(lam.imag):.3g}i"
 
 
 def _wrap(ode: ReducedODE, ev: Event):

@@ -77,19 +77,30 @@ def test_zero_mass_node_x0_must_agree_with_its_balance():
     assert res["joint.x"][0] == pytest.approx(0.025)
 
 
-def test_auto_uses_bdf_with_the_sparse_jacobian_above_400_states(monkeypatch):
+def _spy_solve_ivp(monkeypatch) -> dict:
     import scipy.integrate
     import scipy.sparse
 
-    seen = {}
+    seen: dict = {}
     real = scipy.integrate.solve_ivp
 
     def spy(fun, span, y0, method, **kw):
         seen["method"], seen["states"] = method, len(y0)
-        seen["sparse"] = scipy.sparse.issparse(kw["jac"](0.0, y0))
+        if "jac" in kw:
+            seen["sparse"] = scipy.sparse.issparse(kw["jac"](0.0, y0))
         return real(fun, span, y0, method=method, **kw)
 
     monkeypatch.setattr(scipy.integrate, "solve_ivp", spy)
+    return seen
+
+
+@pytest.mark.parametrize("rtol, explicit", [(1e-6, "RK45"), (1e-9, "DOP853")])
+def test_auto_takes_an_explicit_method_on_a_large_network_that_is_not_stiff(
+    monkeypatch, rtol, explicit
+):
+    """A 201-mass spring chain (404 states): its fastest mode is an undamped oscillation at
+    2 sqrt(k/m) = 200 rad/s, which any method must follow, so no implicit method pays off."""
+    seen = _spy_solve_ivp(monkeypatch)
     net = netsim.Network("chain")
     for i in range(201):
         net.mass(f"m{i}", 1.0, v0=1.0 if i == 0 else 0.0)
@@ -97,7 +108,55 @@ def test_auto_uses_bdf_with_the_sparse_jacobian_above_400_states(monkeypatch):
     for i in range(200):
         net.spring(f"k{i}", f"m{i}", f"m{i + 1}", 1e4)
     net.spring("kw", "m200", "wall", 1e4)
-    res = netsim.simulate(net, 0.01, dt=1e-3, rtol=1e-6, atol=1e-9)
-    assert res.info["method"] == "BDF"
-    assert seen == {"method": "BDF", "states": 404, "sparse": True}
+    res = netsim.simulate(net, 0.01, dt=1e-3, rtol=rtol, atol=1e-9)
+    assert res.info["method"] == explicit and seen["method"] == explicit
+    # by hand: M = I, K tridiagonal (each mass between two springs, m0's end free)
+    K = 2e4 * np.eye(201) - 1e4 * (np.eye(201, k=1) + np.eye(201, k=-1))
+    K[0, 0] = 1e4
+    omega = np.sqrt(np.linalg.eigvalsh(K))
+    assert omega.max() == pytest.approx(200.0, rel=1e-3)  # the purely imaginary fastest mode
+    assert res.info["method_reason"].startswith("not stiff: fastest mode")
     assert np.all(np.isfinite(res["m0.x"]))
+
+
+def test_auto_takes_bdf_with_the_sparse_jacobian_on_a_stiff_network(monkeypatch):
+    """A chain of 100 Maxwell elements (300 states): each zero-mass joint decays at about
+    k/c = 1e5 1/s, four orders of magnitude faster than the run: stiff, so BDF with the sparse
+    Jacobian."""
+    seen = _spy_solve_ivp(monkeypatch)
+    net = netsim.Network("maxwell-chain").fixed("wall")
+    prev = "wall"
+    for i in range(100):
+        net.mass(f"m{i}", 1.0, v0=1.0).node(f"j{i}")
+        net.damper(f"c{i}", f"m{i}", f"j{i}", 10.0).spring(f"k{i}", f"j{i}", prev, 1e6)
+        prev = f"m{i}"
+    res = netsim.simulate(net, 0.1, dt=1e-3, rtol=1e-6, atol=1e-9)
+    assert res.info["method"] == "BDF"
+    assert seen["method"] == "BDF" and seen["sparse"]
+    assert res.info["method_reason"].startswith("stiff: a decay of")
+    lam = np.linalg.eigvals(_maxwell_chain_matrix(100, m=1.0, c=10.0, k=1e6))
+    assert np.max(-lam.real) == pytest.approx(1e5, rel=0.05)
+    assert np.all(np.isfinite(res["m0.x"]))
+
+
+def _maxwell_chain_matrix(n: int, m: float, c: float, k: float) -> np.ndarray:
+    """s' = A s for s = (x_m, v_m, x_j), written by hand: joint i between mass i (damper) and
+    the node before it (spring; mass i-1, or the wall at 0) has c (v_i - v_ji) = k (x_ji -
+    x_prev); mass i feels -k (x_ji - x_prev) and, from the next element, +k (x_j(i+1) - x_i)."""
+    X, V, Jn = 0, n, 2 * n
+    A = np.zeros((3 * n, 3 * n))
+    for i in range(n):
+        A[X + i, V + i] = 1.0
+        # joint: v_j = v_i - (k/c)(x_j - x_prev)
+        A[Jn + i, V + i] = 1.0
+        A[Jn + i, Jn + i] = -k / c
+        if i:
+            A[Jn + i, X + i - 1] = k / c
+        # mass: a_i = -(k/m)(x_j - x_prev) + (k/m)(x_j(i+1) - x_i)
+        A[V + i, Jn + i] = -k / m
+        if i:
+            A[V + i, X + i - 1] = k / m
+        if i + 1 < n:
+            A[V + i, Jn + i + 1] = k / m
+            A[V + i, X + i] = -k / m
+    return A
