@@ -40,15 +40,17 @@ class Spec:
 
 
 @st.composite
-def specs(draw, mass=(0.1, 2000.0), spring=(1e2, 1e7), damper=(1.0, 1e5), max_masses=8):
-    """1..max_masses masses, 0..4 zero-mass nodes, springs and dampers on random pairs (trees,
-    cycles, parallel elements), every node and the wall (index -1) reachable."""
+def specs(
+    draw, mass=(0.1, 2000.0), spring=(1e2, 1e7), damper=(1.0, 1e5), max_masses=8, max_zero=4
+):
+    """1..max_masses masses, 0..max_zero zero-mass nodes, springs and dampers on random pairs
+    (trees, cycles, parallel elements), every node and the wall (index -1) reachable."""
 
     def log_uniform(lo, hi):
         return 10 ** draw(st.floats(np.log10(lo), np.log10(hi)))
 
     n_mass = draw(st.integers(1, max_masses))
-    n_zero = draw(st.integers(0, 4))
+    n_zero = draw(st.integers(0, max_zero))
     n = n_mass + n_zero
     masses = [log_uniform(*mass) for _ in range(n_mass)]
     # speeds of crash tests (0.01 to 20 m/s either way) or at rest: not the round-off range,

@@ -116,3 +116,38 @@ def test_default_path_is_right_or_says_why(spec, t_end, n_out):
         assert np.all(np.isfinite(res[f"{name}.x"]))
         assert np.max(np.abs(res[f"{name}.x"] - X[i])) <= 1e-6 * scale, name
     assert np.max(np.abs(res.energy["dissipated"] - dissipated)) <= 1e-6 * e0 + 1e-300
+
+
+@settings(max_examples=12, **PROFILE)
+@given(
+    spec=specs(
+        mass=(1.0, 2000.0), spring=(1e3, 1e6), damper=(1.0, 1e4), max_masses=20, max_zero=10
+    ),
+    t_end=st.floats(0.01, 0.3),
+    n_out=st.integers(2, 40),
+)
+def test_networks_of_up_to_30_nodes(spec, t_end, n_out):
+    """Random linear networks of up to 30 nodes (20 masses, 10 zero-mass nodes, cycles and
+    parallel elements): the exact path and a time-stepper agree with the independent reference
+    at every requested instant and their energy balances close; a network netsim refuses is
+    one whose zero-mass balances the reference also finds singular, and the refusal names
+    nodes."""
+    net = spec.network()
+    times = np.sort(
+        np.concatenate([[0.0, t_end], np.random.default_rng(n_out).uniform(0, t_end, n_out)])
+    )
+    ref = reference(spec, times)
+    try:
+        ex = netsim.simulate(net, t_end, t_eval=times, method="exact")
+    except netsim.ReductionError as exc:
+        assert exc.nodes, str(exc)
+        assert ref is None, f"refused a network the reference solves: {exc}"
+        return
+    assert ref is not None, "netsim solved a network whose balances are singular"
+    st_ = netsim.simulate(net, t_end, t_eval=times, method="BDF", rtol=1e-10, atol=1e-13)
+    X = ref[0]
+    scale = max(np.max(np.abs(X)), 1e-300)
+    for i, name in enumerate(spec.names()):
+        assert np.max(np.abs(ex[f"{name}.x"] - X[i])) <= 1e-9 * scale, name
+        assert np.max(np.abs(st_[f"{name}.x"] - X[i])) <= 1e-6 * scale, name
+    assert ex.energy_balance_error < 1e-9 and st_.energy_balance_error < 1e-6
