@@ -22,6 +22,7 @@ from netsim.network import Network, Node
 from netsim.reduce import ReducedODE, reduce
 from netsim.results import Results
 from netsim.solve import Event, max_crush, simulate
+from netsim.sweeps import SweepResult, sweep
 
 __all__ = [
     "AccuracyError",
@@ -46,4 +47,6 @@ __all__ = [
     "reduce",
     "register",
     "simulate",
+    "sweep",
+    "SweepResult",
 ]

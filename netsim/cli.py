@@ -1055,6 +1055,66 @@ def add_fit_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+# -- sweep ---------------------------------------------------------------------------------------
+SWEEP_HELP = """Run many variants of a model and write one CSV row of key figures per variant.
+
+--vary NAME=START:STOP:N varies a parameter (as the model's parameters section spells it) or a
+key path (elements.spring.k, nodes.car.mass, nodes.car.v0) over N evenly spaced values from
+START to STOP, in SI or with units (k=100 kN/m:300 kN/m:5); several --vary give the full grid.
+With --sample N the variants are N random draws (--vary NAME=START:STOP): --dist uniform on
+[START, STOP] (the default) or normal with mean (START+STOP)/2 and sd (STOP-START)/4, from
+--seed S (default 0).
+
+Columns: each varied name (SI), then for each mass NODE: NODE.max_crush [m] (the largest),
+NODE.t_max_crush [s], NODE.rebound_velocity [m/s], NODE.t_separation [s], NODE.peak_decel
+[m/s^2] (-min a over the output samples); energy_balance_error; error (the message of a variant
+that failed, else empty). A quantity a run does not have (no separation) is an empty cell.
+"""
+
+
+def _check_not_model(out: str, model: str) -> None:
+    """Refuse, even with --force, an --out that is the model file or a file it reads."""
+    from netsim import spec
+    from netsim.sweeps import input_files
+
+    _check_not_input(out, model, "--out")
+    try:
+        files = input_files(spec.load(model))
+    except NetsimError:  # the model's own error is reported when it is loaded
+        return
+    for f in files:
+        try:
+            same = os.path.samefile(out, f)
+        except OSError:
+            same = False
+        if same:
+            raise NetsimError(f"--out '{out}' is a file the model reads ({f}): choose another name")
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from netsim import spec
+    from netsim.sweeps import sweep
+
+    _check_not_model(args.out, args.model)
+    _check_output(args.out, args.force, (".csv",), "--out")
+    model = spec.load(args.model)
+    result = sweep(
+        model,
+        args.vary,
+        sample=args.sample,
+        dist=args.dist,
+        seed=args.seed,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=sys.stderr.isatty(),
+    )
+    _write_atomic(args.out, result.to_csv)
+    failed = sum(1 for e in result.column("error") if e)
+    note = f", {failed} failed (see column error)" if failed else ""
+    print(f"wrote {args.out} ({len(result)} variants{note})")
+    return 0
+
+
 # -- entry point ----------------------------------------------------------------------------------
 class ArgumentParser(argparse.ArgumentParser):
     """argparse with its usage errors on one line, like every other netsim error."""
@@ -1202,6 +1262,35 @@ def build_parser() -> argparse.ArgumentParser:
     co.add_argument("--json", action="store_true")
     co.add_argument("--force", action="store_true")
     co.set_defaults(func=cmd_compare)
+
+    sw = sub.add_parser(
+        "sweep",
+        help="run many variants of a model (a grid or random draws), one CSV row each",
+        description=SWEEP_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sw.add_argument("model")
+    sw.add_argument(
+        "--vary",
+        action="append",
+        required=True,
+        metavar="NAME=START:STOP:N",
+        help="a parameter or key path and its range; repeat it for a grid",
+    )
+    sw.add_argument("--sample", metavar="N", help="N random draws instead of the grid")
+    sw.add_argument("--dist", choices=["uniform", "normal"], help="of the draws (default uniform)")
+    sw.add_argument("--seed", type=int, metavar="S", help="of the draws (default 0)")
+    sw.add_argument(
+        "--workers", metavar="N", help="local processes (default: the cores; 1: in this process)"
+    )
+    sw.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on a Dask distributed cluster (pip install 'netsim[dask]')",
+    )
+    sw.add_argument("--out", required=True, help="the sweep's CSV")
+    sw.add_argument("--force", action="store_true", help="overwrite an existing --out")
+    sw.set_defaults(func=cmd_sweep)
 
     pl = sub.add_parser("plot", help="plot columns of a results CSV")
     pl.add_argument("results")
