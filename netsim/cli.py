@@ -1077,18 +1077,18 @@ def _check_not_model(out: str, model: str) -> None:
     from netsim import spec
     from netsim.sweeps import input_files
 
-    _check_not_input(out, model, "--out")
     try:
         files = input_files(spec.load(model))
     except NetsimError:  # the model's own error is reported when it is loaded
-        return
+        files = [model]
     for f in files:
         try:
             same = os.path.samefile(out, f)
-        except OSError:
+        except OSError:  # one of them does not exist (yet): they cannot be the same file
             same = False
         if same:
-            raise NetsimError(f"--out '{out}' is a file the model reads ({f}): choose another name")
+            what = "the model file itself" if f == files[0] else f"a file the model reads ({f})"
+            raise NetsimError(f"--out '{out}' is {what}: choose another name")
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
