@@ -494,23 +494,39 @@ def _chunks(n: int, workers: int) -> list[slice]:
 
 def _on_processes(workers, model, names, masses, values, update) -> list:
     """The variants on ``workers`` local processes, chunk by chunk, in variant order."""
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    import multiprocessing
 
     payload = _payload(model)
+    jobs = [(s, payload, names, masses, values[s]) for s in _chunks(len(values), workers)]
     out: list = [None] * len(values)
-    pool = ProcessPoolExecutor(max_workers=workers)
+    pool = multiprocessing.get_context().Pool(workers, initializer=_worker_signals)
     try:
-        futures = {
-            pool.submit(_run_chunk, payload, names, masses, values[s]): s
-            for s in _chunks(len(values), workers)
-        }
-        for fut in as_completed(futures):
-            s = futures[fut]
-            out[s] = fut.result()
+        for s, cells in pool.imap_unordered(_run_job, jobs):
+            out[s] = cells
             update(s.stop - s.start)
+    except BaseException:
+        # interrupted (Ctrl-C, SIGTERM) or failed: stop the workers now, mid-chunk
+        pool.terminate()
+        raise
     finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+        pool.close()
+        pool.join()
     return out
+
+
+def _worker_signals() -> None:
+    """Ctrl-C reaches the workers too: they ignore it, and the sweep's process, which gets it
+    as well, ends them with terminate() (SIGTERM, at its default action: a forked worker
+    inherits the CLI's handler, which would raise KeyboardInterrupt and print a traceback)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def _run_job(job: tuple) -> tuple[slice, list]:
+    s, payload, names, masses, values = job
+    return s, _run_chunk(payload, names, masses, values)
 
 
 def _on_dask(address, model, names, masses, values, update) -> list:

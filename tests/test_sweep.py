@@ -263,3 +263,33 @@ def test_every_mass_has_its_columns():
     assert res.columns[:1] == ["m_aft"]
     assert res.columns[1:11] == [f"{n}.{q}" for n in ("aft", "fore") for q in QUANTITIES]
     assert all(row[-1] == "" for row in res.rows)
+
+
+@pytest.mark.skipif(not Path("/proc/self/cmdline").exists(), reason="lists processes by /proc")
+def test_an_interrupted_sweep_stops_its_workers_and_writes_nothing(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import time
+
+    out = tmp_path / "interrupted.csv"
+    root = str(Path(__file__).resolve().parents[1])
+    env = dict(os.environ, PYTHONPATH=root)
+    argv = [sys.executable, "-m", "netsim.cli", "sweep", MAXWELL, "--workers", "2"]
+    argv += ["--vary", "elements.spring.k=4e5:7e5:5000", "--out", str(out)]
+    proc = subprocess.Popen(argv, env=env, stderr=subprocess.PIPE, start_new_session=True)
+    time.sleep(2.0)  # the workers are in their first chunks
+    os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: the terminal signals the whole group
+    assert proc.wait(timeout=20) == 130
+    assert proc.stderr.read().decode().strip() == "netsim: interrupted"
+    time.sleep(0.2)
+    left = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            cmd = Path(f"/proc/{pid}/cmdline").read_bytes()
+        except OSError:
+            continue
+        if str(out).encode() in cmd:
+            left.append(pid)
+    assert left == []
+    assert list(tmp_path.iterdir()) == []  # no output, no temporary file
