@@ -346,7 +346,9 @@ def run_variant(
 ) -> list[float | str]:
     """The result cells of one variant (after the varied values): per mass its QUANTITIES,
     then the energy balance error, then the error message (``""``); see the module docstring.
-    A variant the model refuses or that fails to run gets nan cells and its message."""
+    A variant the model refuses or that fails to run gets nan cells and its message: any
+    exception, so that one variant cannot end a sweep of thousands (an unexpected one is
+    written with its type, ``TypeError: ...``)."""
     from netsim.solve import simulate
 
     width = len(masses) * len(QUANTITIES) + 1
@@ -369,7 +371,7 @@ def run_variant(
         return [float(c) for c in cells] + [res.energy_balance_error, ""]
     except NetsimError as exc:
         message = str(exc)
-    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+    except Exception as exc:  # one variant's failure, whatever it is, belongs in its row
         message = f"{type(exc).__name__}: {exc}"
     # an assignment's errors are located at '--set KEY' (Model.where); here it was --vary
     message = " ".join(message.replace("--set ", "--vary ").split())
@@ -455,7 +457,9 @@ def sweep(
     if sampling:
         sample = _count(sample, "the number of draws", "--sample")
     varies = _as_varies(vary, model, sampling)
-    values = variants(varies, sample, dist or "uniform", 0 if seed is None else seed)
+    if seed is not None and not (isinstance(seed, int | np.integer) and seed >= 0):
+        raise NetsimError(f"the seed must be a whole number >= 0, got {seed!r}", "--seed")
+    values = variants(varies, sample, dist or "uniform", 0 if seed is None else int(seed))
     if scheduler is None:
         workers = (
             (os.cpu_count() or 1)

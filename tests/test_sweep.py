@@ -217,6 +217,8 @@ def test_scheduler_without_dask_names_the_extra(monkeypatch, tmp_path, capsys):
         (["m=800:900"], ["--sample", "0"], "--sample: the number of draws must be at least 1"),
         (["m=800:900:3", "m=1:2:2"], [], "'m' is varied twice"),
         (["m=800:900:3"], ["--workers", "0"], "--workers: the number of workers must be"),
+        (["m=800:900"], ["--sample", "3", "--seed", "-1"], "--seed: the seed must be"),
+        (["m=800:900:2"], ["--workers", "2", "--scheduler", "x:1"], "not both"),
         (["elements.spring.k=1:2:1001", "m=1:2:1000"], [], "more than 1,000,000"),
     ],
 )
