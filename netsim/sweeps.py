@@ -36,6 +36,7 @@ mass node of the model (``NODE``), in the model's order:
 * ``NODE.t_separation`` [s]: its time, where the acceleration rises through zero after the
   maximum crush;
 * ``NODE.peak_decel`` [m/s^2]: the largest deceleration, ``-min(a)`` over the output samples
+  (:meth:`~netsim.results.Results.peak_decel`, as ``simulate`` reports it)
   (the model's ``simulate.dt``); positive for a crash, which decelerates the mass (a < 0);
 
 then ``energy_balance_error`` [-] (:attr:`Results.energy_balance_error`) and ``error``: empty
@@ -365,9 +366,7 @@ def run_variant(
                 continue
             C, t_m = res.max_crush(m)
             v_r, t_r = res.rebound(m)
-            a = res[f"{m}.a"]
-            decel = -float(np.min(a)) if len(a) else math.nan
-            cells += [C, t_m, v_r, t_r, decel]
+            cells += [C, t_m, v_r, t_r, res.peak_decel(m)[0]]
         return [float(c) for c in cells] + [res.energy_balance_error, ""]
     except NetsimError as exc:
         message = str(exc)
