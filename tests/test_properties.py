@@ -8,6 +8,7 @@ scipy.linalg.expm at each requested instant), or against a second integration me
 import os
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from random_networks import reference, specs
@@ -66,26 +67,26 @@ def test_exact_and_lsoda_agree_at_every_requested_instant(spec, request):
 @settings(max_examples=30, **PROFILE)
 @given(spec=specs(max_masses=4), t_end=st.floats(0.02, 1.0))
 def test_largest_crush_is_the_maximum_of_a_dense_sample(spec, t_end):
-    """Every node's reported maximum crush equals the maximum of a dense sample of the exact
-    solution (the test's own expm), to within the sample spacing times the largest speed."""
+    """Every node's reported maximum crush is at least the maximum of a dense sample of the
+    exact solution (the test's own expm; the sample also resolves transients far shorter than
+    the run, on a geometric grid from 1e-9 t_end), and it is the solution's value at the
+    reported time: nothing larger was missed, nothing was invented."""
     net = spec.network()
     names = spec.names()
     try:
         res = netsim.simulate(net, t_end, max_crush_of=names)
     except netsim.NetsimError:
         assume(False)
-    times = np.linspace(0.0, t_end, 4001)
-    ref = reference(spec, times)
+    times = np.union1d(np.linspace(0.0, t_end, 4001), np.geomspace(1e-9 * t_end, t_end, 2000))
+    at = np.array([res.max_crush(name)[1] for name in names])
+    ref = reference(spec, np.concatenate([times, at]))
     assume(ref is not None)
-    X = ref[0]
-    spacing = times[1]
+    X, X_at = ref[0][:, : len(times)], ref[0][:, len(times) :]
     for i, name in enumerate(names):
         C, t_c = res.max_crush(name)
-        sampled = np.max(X[i])
-        speed = np.max(np.abs(np.diff(X[i]))) / spacing
         scale = max(np.max(np.abs(X[i])), 1e-12)
-        assert C >= sampled - 1e-9 * scale, name  # nothing larger was missed
-        assert C <= sampled + speed * spacing + 1e-9 * scale, name  # and nothing invented
+        assert C >= np.max(X[i]) - 1e-9 * scale, name  # nothing larger was missed
+        assert C == pytest.approx(X_at[i, i], abs=1e-9 * scale), name  # the value there
         assert 0.0 <= t_c <= t_end
 
 
