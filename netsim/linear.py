@@ -98,6 +98,20 @@ class LinearSystem:
         q = self.G @ W
         return np.sum(q * (self.Pd @ q), axis=0), np.sum(q * (self.Ps @ q), axis=0)
 
+    def initial(self, s0: np.ndarray) -> np.ndarray:
+        """``w`` of the motion states ``s0``."""
+        return np.concatenate([s0, [1.0]])
+
+    def flow(
+        self, w0: np.ndarray, t_end: float, outputs: np.ndarray, max_points: int = MAX_POINTS
+    ) -> ExactFlow:
+        """The exact flow from ``w0`` over [0, t_end] through ``outputs`` (local times [s])."""
+        return ExactFlow(self, w0, t_end, outputs, max_points)
+
+    def motion(self, t: np.ndarray, W: np.ndarray):
+        """(x, v, a) of every node at local times ``t`` [s] with states ``W`` (columns)."""
+        return self.Cx @ W, self.Cv @ W, self.Ca @ W
+
 
 def linear_system(ode: ReducedODE) -> LinearSystem:
     """The exact affine maps of an LTI network (see the module docstring)."""
@@ -219,8 +233,16 @@ class ExactFlow:
         max_points: int = MAX_POINTS,
     ):
         self.ls = ls
-        cuts, steps = step_limits(ls.Jh, w0, t_end)
-        marks = np.unique(np.concatenate([outputs, cuts, [0.0, t_end]]))
+        self._grid(*step_limits(ls.Jh, w0, t_end), outputs, t_end, max_points)
+        self._props = [self._propagators(h) for h in self.h]
+        self.W = self._propagate(w0)
+        self.E = self._energies()
+
+    def _grid(self, cuts, steps, marks, t_end: float, max_points: int) -> None:
+        """The grid ``t`` through every mark (and 0, t_end), its steps no longer than
+        ``steps[i]`` from ``cuts[i]`` on; ``h`` the distinct step lengths, ``group`` each step's."""
+        ls = self.ls
+        marks = np.unique(np.concatenate([marks, cuts, [0.0, t_end]]))
         gaps = np.diff(marks)
         limit = steps[np.searchsorted(cuts, marks[:-1], side="right") - 1]
         q = np.maximum(1, np.ceil(gaps / limit * (1 - 1e-12))).astype(np.int64)
@@ -238,19 +260,19 @@ class ExactFlow:
         ends = np.cumsum(q)
         self.t[ends] = marks[1:]
         self.h, self.group = _group_steps(sub)
-        self._props = [self._propagators(h) for h in self.h]
-        self.W = self._propagate(w0)
-        self.E = self._energies()
 
     def _propagators(self, h: float) -> np.ndarray:
         """expm(Jh h tau) at the sample points tau of NODES (8, n+1, n+1)."""
         return np.stack([scipy.linalg.expm(self.ls.Jh * (h * tau)) for tau in NODES])
 
-    def _propagate(self, w0: np.ndarray) -> np.ndarray:
+    def _propagate(self, w0: np.ndarray, resets: dict[int, tuple[slice, np.ndarray]] | None = None):
+        """States at every grid point from ``w0``; ``resets``: at grid point k, rows ``sl`` of
+        the state take ``values`` (the inputs' coefficients of the piece that starts there)."""
+        resets = resets or {}
         W = np.empty((len(w0), len(self.t)))
         W[:, 0] = w0
         # runs of equal steps: a block of B steps is one stacked product with Phi^1..Phi^B
-        change = np.flatnonzero(np.diff(self.group)) + 1
+        change = np.union1d(np.flatnonzero(np.diff(self.group)) + 1, list(resets)).astype(int)
         starts = np.concatenate([[0], change])
         stops = np.concatenate([change, [len(self.group)]])
         powers: dict[int, np.ndarray] = {}
@@ -264,6 +286,9 @@ class ExactFlow:
                 m = min(len(P), hi - k)
                 W[:, k + 1 : k + 1 + m] = (P[:m] @ W[:, k]).T
                 k += m
+            if hi in resets:
+                sl, values = resets[hi]
+                W[sl, hi] = values
         return W
 
     def step_values(self, C: np.ndarray) -> np.ndarray:
@@ -283,9 +308,13 @@ class ExactFlow:
             sel = np.flatnonzero(self.group == g)
             Ws = self.W[:, sel]
             for j, wt in enumerate(GL_WEIGHTS):
-                pd, ps = self.ls.powers(props[j + 1] @ Ws)
+                pd, ps = self._powers(self.t[sel] + GL_NODES[j] * self.h[g], props[j + 1] @ Ws)
                 inc[:, sel] += (wt * self.h[g]) * np.vstack([pd, ps])
         return np.hstack([np.zeros((2, 1)), np.cumsum(inc, axis=1)])
+
+    def _powers(self, t: np.ndarray, W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(dissipated power, power of sources) [W] at local times t with states W."""
+        return self.ls.powers(W)
 
     def at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(W, E) at arbitrary times in the run: exact, from the grid point at or below."""
@@ -297,17 +326,16 @@ class ExactFlow:
             tau = times[j] - self.t[k[j]]
             w = self.W[:, k[j]]
             W[:, j] = scipy.linalg.expm(self.ls.Jh * tau) @ w
-            E[:, j] += _energy_over(self.ls, w, tau)
+            E[:, j] += self._energy_over(self.t[k[j]], w, tau)
         return W, E
 
-
-def _energy_over(ls: LinearSystem, w: np.ndarray, tau: float) -> np.ndarray:
-    """Both energy quadratures over [0, tau] from state w (tau within one grid step)."""
-    out = np.zeros(2)
-    for c, wt in zip(GL_NODES, GL_WEIGHTS):
-        y = scipy.linalg.expm(ls.Jh * (c * tau)) @ w
-        out += wt * tau * np.concatenate(ls.powers(y[:, None]))
-    return out
+    def _energy_over(self, t: float, w: np.ndarray, tau: float) -> np.ndarray:
+        """Both energy quadratures over [t, t + tau] from state w there (within one step)."""
+        out = np.zeros(2)
+        for c, wt in zip(GL_NODES, GL_WEIGHTS):
+            y = scipy.linalg.expm(self.ls.Jh * (c * tau)) @ w
+            out += wt * tau * np.concatenate(self._powers(np.array([t + c * tau]), y[:, None]))
+        return out
 
 
 def _powers(P: np.ndarray, count: int) -> np.ndarray:
@@ -328,3 +356,305 @@ def _group_steps(sub: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     group[order] = ids
     h = np.bincount(ids, weights=s) / np.bincount(ids) if len(s) else s
     return h, group
+
+
+# -- networks driven by inputs that are polynomials in time between breakpoints ---------------
+MAX_DEGREE = 5  # of an input between breakpoints (a pchip acceleration's position: 5)
+RANK_TOL = 1e-12  # directions of the inputs' signals below this (of the largest) are round-off
+FIT_TOL = 1e-9  # a sample off its piece's polynomial by more (of the signals' scale): refused
+TINY_PIECE = 1e-13  # a piece shorter than this fraction of the run holds its first value
+LIFE = 2 * np.log(1 / TINY)  # decay lengths a mode that an input excites stays alive for
+INPUTS = "the positions of prescribed nodes, and the forces of sources given as functions of time"
+
+
+def input_degrees(dae) -> list[tuple[str, int | None]]:
+    """Every input of ``dae`` that varies in time (prescribed nodes; element groups that are
+    not time-invariant, through their ``inputs()``): (what it is, for messages; its degree in
+    t between its breakpoints, None where it is not a polynomial there).  A prescribed node's
+    degree is that of its position (a linear acceleration table: 3)."""
+    out = [
+        (f"node '{dae.node_names[i]}' (prescribed {m.label or m.kind})", m.degree)
+        for i, m in dae.prescribed.items()
+    ]
+    for g in dae.groups:
+        if g.time_invariant:
+            continue
+        if hasattr(g, "inputs"):
+            out += g.inputs()
+        else:
+            out += [(f"element '{name}' ({g.type_name})", None) for name in g.names]
+    return out
+
+
+def input_breakpoints(dae) -> np.ndarray:
+    """Sorted instants [s] where an input is not smooth (a new polynomial piece starts)."""
+    parts = [np.asarray(m.breakpoints, dtype=float) for m in dae.prescribed.values()]
+    parts += [np.asarray(g.breakpoints(), dtype=float) for g in dae.groups if not g.time_invariant]
+    return np.unique(np.concatenate(parts)) if parts else np.zeros(0)
+
+
+def exact_problem(ode: ReducedODE) -> str | None:
+    """Why the exact path cannot solve ``ode`` (one line, with the fix), None when it can: a
+    linear network without internal element states, time-invariant (:func:`is_lti`) or driven
+    by inputs that are polynomials of degree <= ``MAX_DEGREE`` in t between breakpoints
+    (piecewise-linear tables, triangle, square, step and ramp shapes, measured pulses,
+    constants; not half-sines, haversines or Python callables)."""
+    if not (ode.linear and ode.nz == 0):
+        return (
+            "method 'exact' needs a linear network without internal states (no nonlinear "
+            "elements); use a solve_ivp method such as LSODA"
+        )
+    for what, degree in input_degrees(ode.dae):
+        if degree is None:
+            return (
+                f"method 'exact' needs inputs that are polynomials in time between breakpoints, "
+                f"and {what} is not; give it as a table (interpolation: linear), or use auto, "
+                "LSODA or Radau"
+            )
+        if degree > MAX_DEGREE:
+            return (
+                f"method 'exact' takes inputs whose position is a polynomial of degree at most "
+                f"{MAX_DEGREE} between breakpoints, and {what} has degree {degree}; give it with "
+                "interpolation: linear, or use auto, LSODA or Radau"
+            )
+    return None
+
+
+def is_driven(ode: ReducedODE) -> bool:
+    """True when ``ode`` has inputs that vary in time (prescribed nodes, sources of t)."""
+    return bool(ode.dae.prescribed) or not all(g.time_invariant for g in ode.dae.groups)
+
+
+def exact_system(ode: ReducedODE, t0: float, t_end: float) -> LinearSystem | DrivenSystem:
+    """The system the exact path propagates for ``ode`` on [t0, t_end] [s]: its
+    :class:`LinearSystem` when time-invariant, else its :class:`DrivenSystem`."""
+    return driven_system(ode, t0, t_end) if is_driven(ode) else linear_system(ode)
+
+
+@dataclass
+class DrivenSystem:
+    """A linear network driven by inputs that are polynomials in t between breakpoints.
+
+    With ``sigma(t) = [b(t), x(t)]`` the input-dependent parts of the state equation
+    ``s' = J s + b(t)`` and of every node's position ``x = Cs s + x(t)`` (both at ``s = 0``),
+    ``sigma(t) = sigma_ref + B c(t)``, where ``c`` (r,) are the coordinates of sigma's
+    variation in the r directions it takes (about one a prescribed position or velocity and a
+    source: the network is linear in its inputs).  Within a piece, ``c`` is a polynomial of
+    degree D, so ``w = [s, 1, c, c', ..., c^(D)]`` obeys ``w' = Jh w`` with a constant ``Jh``:
+    the motion is the matrix exponential of that augmented system, exact to round-off, and
+    at each breakpoint only the coefficients ``c..c^(D)`` are reset to the next piece's
+    (``chains``; s is continuous).  Positions are ``Cx w`` [m], velocities ``Cx Jh w``.
+
+    ``t0`` [s]: the segment's start (local time 0); ``edges`` [s]: absolute piece ends,
+    ``t0`` first; ``chains`` (pieces, (D+1) r): the coefficients at each piece's start;
+    ``rates`` [1/s]: the eigenvalues of J.
+    """
+
+    ode: ReducedODE
+    Jh: np.ndarray
+    Cx: np.ndarray
+    t0: float
+    edges: np.ndarray
+    chains: np.ndarray
+    rates: np.ndarray
+
+    Cv = LinearSystem.Cv
+    Ca = LinearSystem.Ca
+
+    @property
+    def chain_rows(self) -> slice:
+        return slice(self.ode.n_motion + 1, self.Jh.shape[0])
+
+    def initial(self, s0: np.ndarray) -> np.ndarray:
+        return np.concatenate([s0, [1.0], self.chains[0]])
+
+    def flow(
+        self, w0: np.ndarray, t_end: float, outputs: np.ndarray, max_points: int = MAX_POINTS
+    ) -> DrivenFlow:
+        return DrivenFlow(self, w0, t_end, outputs, max_points)
+
+    def motion(self, t: np.ndarray, W: np.ndarray):
+        """(x, v, a) of every node at local times ``t`` [s]: prescribed nodes as given, the
+        masses' accelerations from the forces at that instant (an input's own value at a
+        breakpoint, such as the last value of a table that ends with ``after: zero``)."""
+        ode, dae = self.ode, self.ode.dae
+        x, v, a = self.Cx @ W, self.Cv @ W, self.Ca @ W
+        ta = self.t0 + np.asarray(t, dtype=float)
+        for i, m in dae.prescribed.items():
+            x[i], v[i], a[i] = m.at(ta)
+        inertial = ode.roles.inertial
+        if len(inertial) and W.shape[1]:
+            F = dae.forces(x, v, np.zeros((0, W.shape[1])), ta)
+            a[inertial] = ode.accelerations(F)
+        dae.follow(x, v, a)
+        return x, v, a
+
+    def powers(self, t: np.ndarray, W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(dissipated power, power of sources and drivers) [W] at local times ``t`` [s] with
+        states W: the network's own, at the motion there (its quadratures' integrands)."""
+        ode, lay = self.ode, self.ode.layout
+        Y = np.zeros((len(ode.y0), W.shape[1]))
+        Y[lay.motion] = W[: lay.n_motion]
+        d = ode.derivatives(self.t0 + np.asarray(t, dtype=float), Y)
+        return d[lay.E_dissipated], d[lay.W_sources]
+
+
+def _signals(ode: ReducedODE, t: np.ndarray) -> np.ndarray:
+    """``[b(t), x(t)]`` at the zero motion state, (n_motion + n_nodes, k)."""
+    Y = np.zeros((len(ode.y0), len(t)))
+    b = ode.derivatives(t, Y)[: ode.n_motion]
+    return np.vstack([b, ode.complete(t, Y)[0]])
+
+
+def driven_system(ode: ReducedODE, t0: float, t_end: float) -> DrivenSystem:
+    """The :class:`DrivenSystem` of ``ode`` on [t0, t_end] [s] (see :func:`exact_problem` for
+    the networks it takes).  Each piece's polynomial is read off ``D + 1`` samples of sigma at
+    Chebyshev points of the piece (interpolation, exact for a polynomial of degree D), and
+    checked at one more."""
+    why = exact_problem(ode)
+    if why:
+        raise NetsimError(why)
+    dae = ode.dae
+    n = ode.n_motion
+    D = max([d for _, d in input_degrees(dae)] + [0])
+    breaks = input_breakpoints(dae)
+    edges = np.concatenate([[t0], breaks[(breaks > t0) & (breaks < t_end)], [t_end]])
+    h = np.diff(edges)
+    xi = (1 - np.cos((2 * np.arange(D + 1) + 1) * np.pi / (2 * D + 2))) / 2
+    check = (xi[0] + xi[-1]) / 2 if D == 0 else (xi[0] + xi[1]) / 2
+    nodes = np.append(xi, check)
+    T = edges[:-1, None] + h[:, None] * nodes[None, :]  # inside each piece: its own law
+    sig = _signals(ode, T.ravel())
+    ref = sig[:, 0].copy()
+    S = sig - ref[:, None]
+    scale = np.max(np.abs(S), axis=1, initial=0.0)
+    scale[scale == 0] = 1.0  # a signal that does not vary: any scale
+    S /= scale[:, None]
+    U, sv, _ = np.linalg.svd(S, full_matrices=False)
+    r = int(np.sum(sv > RANK_TOL * sv[0])) if len(sv) and sv[0] > 0 else 0
+    U = U[:, :r]
+    C = U.T @ S
+    off = np.max(np.abs(S - U @ C), initial=0.0)
+    C = C.reshape(r, len(h), D + 2)
+    V = xi[:, None] ** np.arange(D + 1)[None, :]
+    A = np.einsum("jk,rpk->rpj", np.linalg.inv(V), C[:, :, : D + 1])  # in tau / h
+    miss = np.abs(A @ check ** np.arange(D + 1) - C[:, :, D + 1])
+    off = max(off, float(np.max(miss, initial=0.0)))
+    if off > FIT_TOL:
+        p = int(np.unravel_index(np.argmax(miss), miss.shape)[1]) if miss.size else 0
+        raise NetsimError(
+            f"the network's inputs ({INPUTS}) are not polynomials of degree {D} between "
+            f"{edges[p]:.6g} s and {edges[p + 1]:.6g} s (off by {off:.1e} of their scale); use "
+            "a solve_ivp method such as LSODA"
+        )
+    tiny = h <= TINY_PIECE * (t_end - t0)
+    A[:, tiny, 1:] = 0.0  # a sliver between two breakpoints a round-off apart: its value
+    A[:, tiny, 0] = C[:, tiny, 0]
+    fact = np.cumprod(np.concatenate([[1.0], np.arange(1, D + 1)]))
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        deriv = A * fact / np.where(tiny, 1.0, h)[None, :, None] ** np.arange(D + 1)
+    chains = deriv.transpose(1, 2, 0).reshape(len(h), (D + 1) * r)  # [c, c', ..., c^(D)]
+    m = n + 1 + (D + 1) * r
+    J = ode.jac(t0, ode.y0).toarray()[:n, :n]
+    B = scale[:, None] * U  # sigma - sigma_ref = B c
+    Jh = np.zeros((m, m))
+    Jh[:n, :n] = J
+    Jh[:n, n] = ref[:n]
+    Jh[:n, n + 1 : n + 1 + r] = B[:n]
+    for j in range(D):  # the chain: (c^(j))' = c^(j+1)
+        lo = n + 1 + j * r
+        Jh[lo : lo + r, lo + r : lo + 2 * r] = np.eye(r)
+    # positions: Cs s from the unit states (minus the zero state), then the input's part
+    Y = np.zeros((len(ode.y0), n + 1))
+    Y[:n, :n] = np.eye(n)
+    x = ode.complete(np.full(n + 1, t0), Y)[0]
+    Cx = np.zeros((dae.n_nodes, m))
+    Cx[:, :n] = x[:, :n] - x[:, n : n + 1]
+    Cx[:, n] = ref[n:]
+    Cx[:, n + 1 : n + 1 + r] = B[n:]
+    return DrivenSystem(ode, Jh, Cx, float(t0), edges, chains, np.linalg.eigvals(J))
+
+
+def _driven_limits(rates: np.ndarray, t_end: float, last: float):
+    """(cuts, steps) as :func:`step_limits` gives, for a driven network: every mode may be
+    excited anew at each breakpoint, so it lives until ``LIFE`` decay lengths after the last
+    one, ``last`` [s] (local time)."""
+    base = t_end / MIN_STEPS
+    rate, decay = np.abs(rates), -rates.real
+    with np.errstate(divide="ignore"):
+        death = np.where(
+            rate > 0, np.where(decay > 0, last + LIFE / np.maximum(decay, 1e-300), np.inf), 0.0
+        )
+    cuts = np.unique(np.concatenate([[0.0], death[(death > 0) & (death < t_end)]]))
+    steps = np.array(
+        [min(base, KAPPA / max(rate[death > t].max(initial=0.0), 1e-300)) for t in cuts]
+    )
+    return cuts, steps
+
+
+class DrivenFlow(ExactFlow):
+    """The exact flow of a :class:`DrivenSystem` from its ``t0`` (local time 0): the grid
+    stops at every breakpoint of the inputs, where the inputs' coefficients are reset; the
+    steps' exponentials are computed once per step length (a measured pulse, sampled
+    uniformly, needs a handful).  The energy quadratures integrate the network's own powers
+    at the Gauss nodes of every step."""
+
+    def __init__(
+        self,
+        ls: DrivenSystem,
+        w0: np.ndarray,
+        t_end: float,
+        outputs: np.ndarray,
+        max_points: int = MAX_POINTS,
+    ):
+        self.ls = ls
+        starts = ls.edges[1:-1] - ls.t0  # local times of the pieces after the first
+        inside = starts < t_end
+        starts = starts[inside]
+        last = float(starts[-1]) if len(starts) else 0.0
+        self._grid(
+            *_driven_limits(ls.rates, t_end, last),
+            np.concatenate([outputs, starts]),
+            t_end,
+            max_points,
+        )
+        at = np.searchsorted(self.t, starts)
+        sl = ls.chain_rows
+        resets = {int(k): (sl, c) for k, c in zip(at, ls.chains[1:][inside])}
+        self._props = [self._propagators(h) for h in self.h]
+        self.W = self._propagate(w0, resets)
+        self.E = self._energies()
+
+    def _powers(self, t: np.ndarray, W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self.ls.powers(t, W)
+
+    def _energies(self) -> np.ndarray:
+        # the network's powers at the Gauss nodes of every step, gathered over the groups of
+        # equal steps into blocks of columns (one evaluation of the network per block)
+        nodes = len(GL_NODES)
+        inc = np.zeros((2, len(self.group)))
+        block = max(1, 100_000 // max(self.W.shape[0], 1) // nodes)
+        pending: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+
+        def flush() -> None:
+            sel = np.concatenate([p[0] for p in pending])
+            tg = np.concatenate([p[1] for p in pending]).ravel()
+            Wg = np.concatenate([p[2] for p in pending], axis=1).reshape(self.W.shape[0], -1)
+            pd, ps = self._powers(tg, Wg)
+            hs = self.h[self.group[sel]]
+            inc[0, sel] = (pd.reshape(-1, nodes) @ GL_WEIGHTS) * hs
+            inc[1, sel] = (ps.reshape(-1, nodes) @ GL_WEIGHTS) * hs
+            pending.clear()
+
+        for g, props in enumerate(self._props):
+            every = np.flatnonzero(self.group == g)
+            for lo in range(0, len(every), block):
+                sel = every[lo : lo + block]
+                tg = self.t[sel, None] + self.h[g] * GL_NODES[None, :]
+                Wg = np.einsum("jab,bk->akj", props[1 : nodes + 1], self.W[:, sel])
+                pending.append((sel, tg, Wg))
+                if sum(len(p[0]) for p in pending) >= block:
+                    flush()
+        if pending:
+            flush()
+        return np.hstack([np.zeros((2, 1)), np.cumsum(inc, axis=1)])

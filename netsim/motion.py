@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from netsim.errors import NetsimError
+from netsim.timefunc import describe, polynomial_degree
 
 KINDS = ("position", "velocity", "acceleration")
 MAX_PIECE = 1e-3  # [s] a plain callable (no breakpoints known) is integrated in pieces this long
@@ -102,11 +103,19 @@ def _derivative(fn, f: Callable) -> Callable:
 @dataclass
 class PrescribedMotion:
     """x(t), v(t), a(t) [m, m/s, m/s^2] of a driven node; ``breakpoints`` [s]: instants where
-    the motion is not smooth (a time-stepper stops there instead of stepping across)."""
+    the motion is not smooth (a time-stepper stops there instead of stepping across).
+
+    ``degree``: the degree in t of the position x(t) between breakpoints when it is a
+    polynomial there (a linear acceleration table gives 3, a constant velocity 1), else None (a
+    half-sine, a plain callable): the exact path takes only polynomial pieces.  ``label``: what
+    was given, for messages (``acceleration (half-sine)``).
+    """
 
     kind: str
     at: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
     breakpoints: np.ndarray
+    degree: int | None = None
+    label: str = ""
 
 
 def prescribed_motion(kind: str, fn, x0: float = 0.0, v0: float = 0.0) -> PrescribedMotion:
@@ -116,6 +125,7 @@ def prescribed_motion(kind: str, fn, x0: float = 0.0, v0: float = 0.0) -> Prescr
     if not callable(fn):
         value = float(fn)
         fn = np.polynomial.Polynomial([value])
+    label = f"{kind} ({describe(fn)})"
     if kind == "acceleration" and hasattr(fn, "velocity") and hasattr(fn, "crush"):
         # a measured pulse: drive with netsim pulse's own processed velocity (and so its crush)
         kind, fn = "velocity", fn.velocity()
@@ -147,4 +157,7 @@ def prescribed_motion(kind: str, fn, x0: float = 0.0, v0: float = 0.0) -> Prescr
             t = np.atleast_1d(np.asarray(t, dtype=float))
             return f(t), df(t), ddf(t)
 
-    return PrescribedMotion(kind, at, breaks)
+    degree = polynomial_degree(fn)
+    if degree is not None:  # x is fn integrated KINDS.index(kind) times
+        degree += KINDS.index(kind)
+    return PrescribedMotion(kind, at, breaks, degree, label)

@@ -3,9 +3,10 @@
 Defaults (documented in the README): ``method="auto"``, ``rtol=1e-9``, ``atol=1e-12`` (on
 positions [m], velocities [m/s] and energies [J] alike).  ``auto`` picks
 
-* ``exact`` for a linear time-invariant network of up to ``AUTO_EXACT_LIMIT`` motion states
-  (every model of the paper): the exact flow of :mod:`netsim.linear`, exact to round-off
-  whatever the stiffness;
+* ``exact`` for a linear network of up to ``AUTO_EXACT_LIMIT`` motion states (every model of
+  the paper), time-invariant or driven by inputs that are polynomials in t between breakpoints
+  (tables, ramps, measured pulses; not half-sines): the exact flow of :mod:`netsim.linear`,
+  exact to round-off whatever the stiffness;
 * ``LSODA`` through ``solve_ivp`` for any other network of up to ``AUTO_DENSE_LIMIT`` states: it
   switches by itself between a non-stiff Adams method and a stiff BDF method (given the
   analytic Jacobian), so stiff nonlinear networks need no choice either; ``RK45`` when elements
@@ -52,8 +53,8 @@ from netsim.linear import (
     NODES,
     ExactFlow,
     TooManySteps,
-    is_lti,
-    linear_system,
+    exact_problem,
+    exact_system,
 )
 from netsim.network import Network
 from netsim.reduce import ReducedODE, reduce
@@ -171,7 +172,8 @@ def simulate(
     if dt is not None and not (np.isfinite(dt) and dt > 0):
         raise NetsimError(f"dt must be a positive time, got {dt:g} s")
     ode = model if isinstance(model, ReducedODE) else reduce(assemble(model))
-    exact_rows = MIN_STEPS + 1 if method in ("auto", "exact") and is_lti(ode) else None
+    exact_ok = exact_problem(ode) is None
+    exact_rows = MIN_STEPS + 1 if method in ("auto", "exact") and exact_ok else None
     size = sizes.estimate_output(ode, t_end, dt, t_eval, solver_rows=exact_rows)
     if size.known:  # a time-stepper's own steps are not known before it runs
         sizes.check_output(size, max_rows)
@@ -191,11 +193,8 @@ def simulate(
     chosen = _auto_method(ode) if method == "auto" else method
     if ode.dae.modal_groups and method == "auto":
         chosen = "auto"  # chosen segment by segment, for the modes of each
-    if chosen == "exact" and not is_lti(ode):
-        raise NetsimError(
-            "method 'exact' needs a linear, time-invariant network (no nonlinear elements, "
-            "internal states or time-varying sources); use a solve_ivp method such as LSODA"
-        )
+    if chosen == "exact" and not exact_ok:
+        raise NetsimError(exact_problem(ode))
     unaccounted = sorted({g.type_name for g in dae.groups if not g.energy_accounted()})
     attempts = [(chosen, rtol, atol)]
     if method == "auto":
@@ -353,12 +352,9 @@ def _run_segments(ode, t_end, t_out, method, rtol, atol, builtin, events, progre
                     ode = _switch(ode, cache, fired, t0, x, v, z, E, record)
                     continue
             m = _auto_method(ode) if method == "auto" else method
-            if m == "exact" and not is_lti(ode):
-                raise NetsimError(
-                    "method 'exact' needs a linear, time-invariant network (no nonlinear "
-                    "elements, internal states or time-varying sources); use a solve_ivp method "
-                    "such as LSODA"
-                )
+            why = exact_problem(ode) if m == "exact" else None
+            if why:
+                raise NetsimError(why)
             if m not in used:
                 used.append(m)
             if m == "exact":
@@ -485,11 +481,12 @@ def _fire_at_start(ode: ReducedODE, t0: float, t_end: float):
 
 # -- the exact path ---------------------------------------------------------------------------
 def _run_exact(ode, t0, t_end, t_out, builtin, events) -> _Run:
-    """One segment from ``t0`` on the exact flow of its (LTI) modes, to ``t_end`` or to the
-    first guard crossing, located on each step's interpolant (see :mod:`netsim.linear`)."""
-    ls = linear_system(ode)
+    """One segment from ``t0`` on the exact flow of its (linear) modes, to ``t_end`` or to the
+    first guard crossing, located on each step's interpolant (see :mod:`netsim.linear`); with
+    inputs that are polynomials in t, piece by piece between their breakpoints."""
+    ls = exact_system(ode, t0, t_end)
     lay = ode.layout
-    w0 = np.concatenate([ode.y0[lay.motion], [1.0]])
+    w0 = ls.initial(ode.y0[lay.motion])
     E0 = ode.y0[lay.energies]
     outputs = np.linspace(0.0, t_end, MIN_STEPS + 1) if t_out is None else t_out
     horizon = t_end - t0
@@ -497,8 +494,7 @@ def _run_exact(ode, t0, t_end, t_out, builtin, events) -> _Run:
     guards = _guards(ode)
     while True:
         try:
-            flow = ExactFlow(
-                ls,
+            flow = ls.flow(
                 w0,
                 horizon,
                 np.clip(local, 0.0, horizon),
@@ -582,7 +578,7 @@ def _exact_outputs(ode, ls, flow: ExactFlow, outputs, run_end, E0, stopped: bool
     if not stopped and run_end < outputs[-1] and (len(t) == 0 or t[-1] < run_end):
         t = np.append(t, run_end)
     W, E = flow.at(t)
-    x, v, a = ls.Cx @ W, ls.Cv @ W, ls.Ca @ W
+    x, v, a = ls.motion(t, W)
     return t, _y_of(ode, W, E, E0), (x, v, a, np.zeros((0, len(t))))
 
 
@@ -1044,7 +1040,8 @@ def _bare(ode: ReducedODE, ev: Event, t0: float = 0.0) -> Callable[[float, np.nd
 
 
 def _auto_method(ode: ReducedODE) -> str:
-    if is_lti(ode) and ode.n_motion <= AUTO_EXACT_LIMIT:
+    # exact also for inputs that are polynomials between breakpoints (tables, ramps, pulses)
+    if ode.n_motion <= AUTO_EXACT_LIMIT and exact_problem(ode) is None:
         return "exact"
     if len(ode.y0) > AUTO_DENSE_LIMIT:
         return "BDF"

@@ -805,6 +805,33 @@ def _bare_number(item: Any) -> bool:
 
 
 # -- helpers ----------------------------------------------------------------------------------
+def polynomial_degree(fn: Any) -> int | None:
+    """The degree in t of ``fn`` between its breakpoints when it is a polynomial there: a
+    :class:`TimeFunction` without waves (tables, files, pulses, ``triangle``, ``square``,
+    ``step``, ``ramp``; 3 for a pchip table), a numpy ``Polynomial``, 0 for a number; None
+    otherwise (a half-sine or haversine, a plain callable, whose form is not known)."""
+    if isinstance(fn, int | float) and not isinstance(fn, bool):
+        return 0
+    if isinstance(fn, np.polynomial.Polynomial):
+        return int(fn.degree())
+    if isinstance(fn, TimeFunction) and not fn.waves:
+        used = np.flatnonzero(np.any(fn.poly.c != 0.0, axis=1))
+        return int(fn.poly.c.shape[0] - 1 - used[0]) if len(used) else 0
+    return None
+
+
+def describe(fn: Any) -> str:
+    """What ``fn`` is, as a model file names it: its shape (``half-sine``) or form (``table``,
+    ``file``, ``pulse``), else ``constant``, ``time function`` (a derived one) or ``Python
+    callable``."""
+    if isinstance(fn, TimeFunction):
+        mapping = fn.mapping or {}
+        return mapping.get("shape") or next((k for k in FORMS if k in mapping), "time function")
+    if isinstance(fn, np.polynomial.Polynomial) or not callable(fn):
+        return "constant"
+    return "Python callable"
+
+
 def same_dimension(a: str, b: str) -> bool:
     """Whether SI unit texts ``a`` and ``b`` measure the same quantity ("" is dimensionless)."""
     if not a or not b:

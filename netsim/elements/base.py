@@ -22,7 +22,9 @@ vectorised numpy calls, never a Python loop per element.  A subclass declares:
 4. ``rate_dependent`` / ``deflection_dependent``: whether its force depends on the deflection
    rate / the deflection.  The reducer uses these to classify zero-mass nodes.
 5. ``linear``: True when its Jacobians are constant (the reducer then factors them once);
-   ``time_invariant``: False when it depends explicitly on time (then no exact solution).
+   ``time_invariant``: False when it depends explicitly on time (then no exact solution,
+   unless its ``breakpoints()`` and ``inputs()`` say that it is a polynomial in t between
+   breakpoints, as the force source does: see :func:`netsim.linear.input_degrees`).
 6. ``n_states`` with ``initial_state`` and ``state_rate`` for internal states (hysteresis).
 7. ``node_forces`` and ``jacobians``: the force it puts on every node and the derivatives of
    those forces with respect to node positions and velocities (sparse).

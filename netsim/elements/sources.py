@@ -6,7 +6,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from netsim.elements.base import Element, Parameter, register, small_dense
-from netsim.timefunc import TimeFunction
+from netsim.timefunc import TimeFunction, describe, polynomial_degree
 
 
 @register
@@ -17,7 +17,8 @@ class Force(Element):
     file; in a model file ``F: {shape: half-sine, amplitude: 5 kN, duration: 80 ms}``), or in
     Python any callable of time ``t`` [s] returning newtons.  Its power ``F v_node`` [W] is
     booked as work of sources in the energy account.  :meth:`breakpoints` gives the instants
-    where a time function is not smooth, for the time-steppers to stop at.
+    where a time function is not smooth, for the time-steppers to stop at; :meth:`inputs`
+    says which are polynomial between them (a table, a ramp), for the exact path.
     """
 
     type_name = "force"
@@ -52,6 +53,15 @@ class Force(Element):
         which declare none."""
         parts = [f.breakpoints for _, f in self._vectorised]
         return np.unique(np.concatenate(parts)) if parts else np.zeros(0)
+
+    def inputs(self) -> list[tuple[str, int | None]]:
+        """Every instance whose ``F`` varies in time: (what it is, for messages; the degree of
+        ``F`` in t between its breakpoints, or None where it is not a polynomial there: a
+        half-sine, a Python callable).  The exact path takes the polynomial ones."""
+        return [
+            (f"force '{self.names[i]}' (F: {describe(f)})", polynomial_degree(f))
+            for i, f in self._vectorised + self._scalar
+        ]
 
     def value(self, t: np.ndarray) -> np.ndarray:
         """Forces [N] at times ``t`` (k,), shape (n_instances, k)."""
