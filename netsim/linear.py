@@ -440,8 +440,8 @@ class DrivenSystem:
     ``sigma(t) = sigma_ref + B c(t)``, where ``c`` (r,) are the coordinates of sigma's
     variation in the r directions it takes (about one a prescribed position or velocity and a
     source: the network is linear in its inputs).  Within a piece, ``c`` is a polynomial of
-    degree D, so ``w = [s, 1, c, c', ..., c^(D)]`` obeys ``w' = Jh w`` with a constant ``Jh``:
-    the motion is the matrix exponential of that augmented system, exact to round-off, and
+    degree D, so ``w = [s, c, c', ..., c^(D), 1]`` obeys ``w' = Jh w`` with a constant ``Jh``
+    (the constant last, as in :class:`LinearSystem`): the motion is the matrix exponential of that augmented system, exact to round-off, and
     at each breakpoint only the coefficients ``c..c^(D)`` are reset to the next piece's
     (``chains``; s is continuous).  Positions are ``Cx w`` [m], velocities ``Cx Jh w``.
 
@@ -463,10 +463,10 @@ class DrivenSystem:
 
     @property
     def chain_rows(self) -> slice:
-        return slice(self.ode.n_motion + 1, self.Jh.shape[0])
+        return slice(self.ode.n_motion, self.Jh.shape[0] - 1)
 
     def initial(self, s0: np.ndarray) -> np.ndarray:
-        return np.concatenate([s0, [1.0], self.chains[0]])
+        return np.concatenate([s0, self.chains[0], [1.0]])
 
     def flow(
         self, w0: np.ndarray, t_end: float, outputs: np.ndarray, max_points: int = MAX_POINTS
@@ -554,15 +554,15 @@ def driven_system(ode: ReducedODE, t0: float, t_end: float) -> DrivenSystem:
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
         deriv = A * fact / np.where(tiny, 1.0, h)[None, :, None] ** np.arange(D + 1)
     chains = deriv.transpose(1, 2, 0).reshape(len(h), (D + 1) * r)  # [c, c', ..., c^(D)]
-    m = n + 1 + (D + 1) * r
+    m = n + (D + 1) * r + 1
     J = ode.jac(t0, ode.y0).toarray()[:n, :n]
     B = scale[:, None] * U  # sigma - sigma_ref = B c
     Jh = np.zeros((m, m))
     Jh[:n, :n] = J
-    Jh[:n, n] = ref[:n]
-    Jh[:n, n + 1 : n + 1 + r] = B[:n]
+    Jh[:n, n : n + r] = B[:n]
+    Jh[:n, -1] = ref[:n]
     for j in range(D):  # the chain: (c^(j))' = c^(j+1)
-        lo = n + 1 + j * r
+        lo = n + j * r
         Jh[lo : lo + r, lo + r : lo + 2 * r] = np.eye(r)
     # positions: Cs s from the unit states (minus the zero state), then the input's part
     Y = np.zeros((len(ode.y0), n + 1))
@@ -570,8 +570,8 @@ def driven_system(ode: ReducedODE, t0: float, t_end: float) -> DrivenSystem:
     x = ode.complete(np.full(n + 1, t0), Y)[0]
     Cx = np.zeros((dae.n_nodes, m))
     Cx[:, :n] = x[:, :n] - x[:, n : n + 1]
-    Cx[:, n] = ref[n:]
-    Cx[:, n + 1 : n + 1 + r] = B[n:]
+    Cx[:, n : n + r] = B[n:]
+    Cx[:, -1] = ref[n:]
     return DrivenSystem(ode, Jh, Cx, float(t0), edges, chains, np.linalg.eigvals(J))
 
 

@@ -689,22 +689,28 @@ class Model:
         if "dt" in settings or method not in ("auto", "exact"):
             return None
         from netsim.assemble import assemble
-        from netsim.linear import MIN_STEPS, is_lti
+        from netsim.linear import MIN_STEPS, exact_problem
         from netsim.reduce import reduce
         from netsim.solve import AUTO_EXACT_LIMIT
 
         ode = reduce(assemble(net))
-        if is_lti(ode) and (method == "exact" or ode.n_motion <= AUTO_EXACT_LIMIT):
+        fits = method == "exact" or ode.n_motion <= AUTO_EXACT_LIMIT
+        if fits and exact_problem(ode) is None:
             return MIN_STEPS + 1  # netsim.solve._run_exact: linspace(0, t_end, MIN_STEPS + 1)
         return None
 
     @staticmethod
     def _check_exact(net: Network, where: str) -> None:
         from netsim.assemble import assemble
-        from netsim.linear import is_lti
+        from netsim.linear import exact_problem
         from netsim.reduce import reduce
 
-        if not is_lti(reduce(assemble(net))):
+        ode = reduce(assemble(net))
+        if ode.linear and ode.nz == 0:
+            why = exact_problem(ode)  # an input that is not a polynomial between breakpoints
+            if why:
+                raise NetsimError(why, where)
+        else:
             nonlinear = [
                 f"'{el.name}' ({el.type.type_name})"
                 for el in net.elements.values()
@@ -712,8 +718,8 @@ class Model:
             ]
             culprits = f": {', '.join(nonlinear[:3])}" if nonlinear else ""
             raise NetsimError(
-                "method 'exact' needs a linear, time-invariant network, and this one is not"
-                f"{culprits}; use auto, LSODA or Radau",
+                "method 'exact' needs a linear network without internal states, and this one is "
+                f"not{culprits}; use auto, LSODA or Radau",
                 where,
             )
 
