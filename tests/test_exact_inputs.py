@@ -10,9 +10,6 @@ motion."""
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -25,6 +22,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 import netsim
+from netsim.blas import one_blas_thread
 from netsim.cli import main
 from netsim.timefunc import from_pulse, shape, table
 
@@ -149,6 +147,7 @@ def test_the_oscillator_reference_is_a_solution():
 
 
 # -- a base whose acceleration is a table, under a Kelvin element and a mass ------------------
+@one_blas_thread  # 6 x 6 exponentials: a multi-threaded BLAS costs more than it computes
 def base_reference(m, k, c, ts, acc, x0, v0, times):
     """(x_m, v_m, x_b, v_b) at ``times``: per piece of the base acceleration ``a_b = a + j tau``,
     z = [x_m, v_m, x_b, v_b, a_b, j] obeys z' = A z with
@@ -336,11 +335,13 @@ def pulse_network():
 def test_a_measured_pulse_runs_exactly_and_agrees_with_the_time_stepper():
     net = pulse_network()
     start = time.perf_counter()
-    ex = netsim.simulate(net, 0.05, dt=1e-3, method="exact")
+    ex = netsim.simulate(net, 0.15, dt=1e-3, method="exact")
     took = time.perf_counter() - start
     assert ex.info["method"] == "exact"
-    assert took < 5.0  # 500 breakpoints: one exponential a distinct step length (~0.1 s)
-    ref = netsim.simulate(net, 0.05, dt=1e-3, method="LSODA", rtol=1e-10, atol=1e-13)
+    assert took < 5.0  # 1500 breakpoints, one exponential a distinct step length: ~0.2 s
+    ex = netsim.simulate(net, 0.03, dt=1e-3)
+    assert ex.info["method"] == "exact"
+    ref = netsim.simulate(net, 0.03, dt=1e-3, method="RK45", rtol=1e-10, atol=1e-13)
     for key in ("occupant.x", "occupant.v", "vehicle.f"):
         assert np.max(np.abs(ex[key] - ref[key])) <= 1e-7 * np.max(np.abs(ref[key])), key
     assert ex.energy_balance_error < 1e-10
@@ -391,23 +392,20 @@ simulate: {t_end: 0.1 s, dt: 1 ms, method: exact}
 """
 
 
-def test_exact_on_a_half_sine_is_refused_in_one_line_naming_the_input(tmp_path):
+def test_exact_on_a_half_sine_is_refused_in_one_line_naming_the_input(tmp_path, capsys):
     model = tmp_path / "model.yaml"
     model.write_text(HALF_SINE)
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    run = subprocess.run(
-        [sys.executable, "-m", "netsim.cli", "simulate", str(model)],
-        capture_output=True,
-        text=True,
-        env=env,
-    )
-    assert run.returncode == 2
-    err = run.stderr.strip()
+    assert main(["simulate", str(model)]) == 2
+    err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err
     assert err.startswith("netsim: error: ")
     assert "model.yaml:7 simulate.method:" in err
     assert "node 'base' (prescribed acceleration (half-sine))" in err
     assert "table" in err and "LSODA" in err  # the fix
+    model.write_text(HALF_SINE.replace(", method: exact", ""))
+    assert main(["simulate", str(model), "--method", "exact"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("netsim: error: --method: method 'exact' needs inputs that are")
     # the Python API refuses it too, and auto takes a time-stepper
     net = base_network(shape("half-sine", -196.0, 0.04, 0.0, "m/s^2"))
     with pytest.raises(netsim.NetsimError, match="polynomials in time between breakpoints"):
