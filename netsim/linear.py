@@ -1,4 +1,4 @@
-"""Exact solution of linear time-invariant networks: state space, modes, matrix exponential.
+"""Exact solution of linear networks: state space, modes, matrix exponential.
 
 A network whose elements are all linear, time-invariant and without internal states reduces to
 ``s' = J s + b`` for its motion states ``s``.  With ``w = [s, 1]`` that is ``w' = Jh w``, so
@@ -16,6 +16,16 @@ exact to round-off; the same samples, with the step's ends, carry an interpolati
 of every event function that is exact to round-off too, so that events are located on the
 exact flow at the cost of polynomial evaluations.  A fast mode is followed only while it is
 alive (above ``TINY`` of its scale): after that the grid coarsens.
+
+A linear network driven by inputs that are polynomials in t between breakpoints (force tables,
+ramps, steps, squares and triangles; prescribed nodes whose acceleration is such a table or a
+measured pulse, or whose velocity or position is) is solved exactly too, piece by piece
+(:class:`DrivenSystem`, :class:`DrivenFlow`): within a piece the inputs' part of the equations
+is a polynomial whose coefficients join the state as integrator states, so the flow is again
+one matrix exponential, and at each breakpoint the coefficients are reset to the next piece's.
+Its energy quadratures integrate the network's own powers (sources, drivers of prescribed
+nodes, dissipation) at the same Gauss nodes.  Half-sines, haversines and Python callables are
+not polynomials: :func:`exact_problem` says so, and the time-steppers take them.
 """
 
 from __future__ import annotations
@@ -389,7 +399,11 @@ def input_degrees(dae) -> list[tuple[str, int | None]]:
 def input_breakpoints(dae) -> np.ndarray:
     """Sorted instants [s] where an input is not smooth (a new polynomial piece starts)."""
     parts = [np.asarray(m.breakpoints, dtype=float) for m in dae.prescribed.values()]
-    parts += [np.asarray(g.breakpoints(), dtype=float) for g in dae.groups if not g.time_invariant]
+    parts += [
+        np.asarray(g.breakpoints(), dtype=float)
+        for g in dae.groups
+        if not g.time_invariant and hasattr(g, "breakpoints")
+    ]
     return np.unique(np.concatenate(parts)) if parts else np.zeros(0)
 
 
@@ -441,9 +455,10 @@ class DrivenSystem:
     variation in the r directions it takes (about one a prescribed position or velocity and a
     source: the network is linear in its inputs).  Within a piece, ``c`` is a polynomial of
     degree D, so ``w = [s, c, c', ..., c^(D), 1]`` obeys ``w' = Jh w`` with a constant ``Jh``
-    (the constant last, as in :class:`LinearSystem`): the motion is the matrix exponential of that augmented system, exact to round-off, and
-    at each breakpoint only the coefficients ``c..c^(D)`` are reset to the next piece's
-    (``chains``; s is continuous).  Positions are ``Cx w`` [m], velocities ``Cx Jh w``.
+    (the constant last, as in :class:`LinearSystem`): the motion is the matrix exponential of
+    that augmented system, exact to round-off, and at each breakpoint only the coefficients
+    ``c..c^(D)`` are reset to the next piece's (``chains``; s is continuous).  Positions are
+    ``Cx w`` [m], velocities ``Cx Jh w`` [m/s].
 
     ``t0`` [s]: the segment's start (local time 0); ``edges`` [s]: absolute piece ends,
     ``t0`` first; ``chains`` (pieces, (D+1) r): the coefficients at each piece's start;
