@@ -372,6 +372,7 @@ def _group_steps(sub: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 MAX_DEGREE = 5  # of an input between breakpoints (a pchip acceleration's position: 5)
 RANK_TOL = 1e-12  # directions of the inputs' signals below this (of the largest) are round-off
 FIT_TOL = 1e-9  # a sample off its piece's polynomial by more (of the signals' scale): refused
+FLOOR = 1e-4  # a signal's variation is judged on at least this fraction of its size
 TINY_PIECE = 1e-13  # a piece shorter than this fraction of the run holds its first value
 LIFE = 2 * np.log(1 / TINY)  # decay lengths a mode that an input excites stays alive for
 INPUTS = "the positions of prescribed nodes, and the forces of sources given as functions of time"
@@ -462,7 +463,7 @@ class DrivenSystem:
 
     ``t0`` [s]: the segment's start (local time 0); ``edges`` [s]: absolute piece ends,
     ``t0`` first; ``chains`` (pieces, (D+1) r): the coefficients at each piece's start;
-    ``rates`` [1/s]: the eigenvalues of J.
+    ``eigenvalues`` [1/s]: those of J (the network's modes).
     """
 
     ode: ReducedODE
@@ -471,7 +472,7 @@ class DrivenSystem:
     t0: float
     edges: np.ndarray
     chains: np.ndarray
-    rates: np.ndarray
+    eigenvalues: np.ndarray
 
     Cv = LinearSystem.Cv
     Ca = LinearSystem.Ca
@@ -536,14 +537,19 @@ def driven_system(ode: ReducedODE, t0: float, t_end: float) -> DrivenSystem:
     edges = np.concatenate([[t0], breaks[(breaks > t0) & (breaks < t_end)], [t_end]])
     h = np.diff(edges)
     xi = (1 - np.cos((2 * np.arange(D + 1) + 1) * np.pi / (2 * D + 2))) / 2
-    check = (xi[0] + xi[-1]) / 2 if D == 0 else (xi[0] + xi[1]) / 2
+    check = xi[0] / 2  # before the first node: a point the interpolation does not see
     nodes = np.append(xi, check)
     T = edges[:-1, None] + h[:, None] * nodes[None, :]  # inside each piece: its own law
     sig = _signals(ode, T.ravel())
     ref = sig[:, 0].copy()
     S = sig - ref[:, None]
-    scale = np.max(np.abs(S), axis=1, initial=0.0)
-    scale[scale == 0] = 1.0  # a signal that does not vary: any scale
+    # each signal on the scale of its variation, but not below the round-off of its values (a
+    # position of 1000 m that moves by a micrometre)
+    scale = np.maximum(
+        np.max(np.abs(S), axis=1, initial=0.0),
+        FLOOR * np.max(np.abs(sig), axis=1, initial=0.0),
+    )
+    scale[scale == 0] = 1.0  # a signal that is zero throughout: any scale
     S /= scale[:, None]
     U, sv, _ = np.linalg.svd(S, full_matrices=False)
     r = int(np.sum(sv > RANK_TOL * sv[0])) if len(sv) and sv[0] > 0 else 0
@@ -590,12 +596,12 @@ def driven_system(ode: ReducedODE, t0: float, t_end: float) -> DrivenSystem:
     return DrivenSystem(ode, Jh, Cx, float(t0), edges, chains, np.linalg.eigvals(J))
 
 
-def _driven_limits(rates: np.ndarray, t_end: float, last: float):
+def _driven_limits(eigenvalues: np.ndarray, t_end: float, last: float):
     """(cuts, steps) as :func:`step_limits` gives, for a driven network: every mode may be
     excited anew at each breakpoint, so it lives until ``LIFE`` decay lengths after the last
     one, ``last`` [s] (local time)."""
     base = t_end / MIN_STEPS
-    rate, decay = np.abs(rates), -rates.real
+    rate, decay = np.abs(eigenvalues), -eigenvalues.real
     with np.errstate(divide="ignore"):
         death = np.where(
             rate > 0, np.where(decay > 0, last + LIFE / np.maximum(decay, 1e-300), np.inf), 0.0
@@ -628,7 +634,7 @@ class DrivenFlow(ExactFlow):
         starts = starts[inside]
         last = float(starts[-1]) if len(starts) else 0.0
         self._grid(
-            *_driven_limits(ls.rates, t_end, last),
+            *_driven_limits(ls.eigenvalues, t_end, last),
             np.concatenate([outputs, starts]),
             t_end,
             max_points,
