@@ -2,9 +2,10 @@
 
 Defaults (documented in the README): ``method="auto"``, ``rtol=1e-9``, ``atol=1e-12`` (on
 positions [m], velocities [m/s] and energies [J] alike).  ``auto`` picks the exact flow of
-:mod:`netsim.linear` for linear time-invariant networks of up to ``AUTO_EXACT_LIMIT`` motion
-states (every model of the paper), and otherwise a time-stepper by stiffness
-(:func:`choose_method`).
+:mod:`netsim.linear` for linear networks of up to ``AUTO_EXACT_LIMIT`` motion states (every
+model of the paper), time-invariant or driven by inputs that are polynomials in t between
+breakpoints (tables, ramps, measured pulses; not half-sines), exact to round-off whatever the
+stiffness; otherwise a time-stepper by stiffness (:func:`choose_method`).
 
 Any ``solve_ivp`` method name, or ``"exact"``, may be given instead.  Whatever the method, a
 result that is not finite, or whose energy balance error exceeds ``EXACT_ENERGY_TOL`` (exact;
@@ -45,8 +46,9 @@ from netsim.linear import (
     NODES,
     ExactFlow,
     TooManySteps,
+    exact_problem,
+    exact_system,
     is_lti,
-    linear_system,
 )
 from netsim.network import Network
 from netsim.reduce import ReducedODE, reduce
@@ -167,7 +169,8 @@ def simulate(
     if dt is not None and not (np.isfinite(dt) and dt > 0):
         raise NetsimError(f"dt must be a positive time, got {dt:g} s")
     ode = model if isinstance(model, ReducedODE) else reduce(assemble(model))
-    exact_rows = MIN_STEPS + 1 if method in ("auto", "exact") and is_lti(ode) else None
+    exact_ok = exact_problem(ode) is None
+    exact_rows = MIN_STEPS + 1 if method in ("auto", "exact") and exact_ok else None
     size = sizes.estimate_output(ode, t_end, dt, t_eval, solver_rows=exact_rows)
     if size.known:  # a time-stepper's own steps are not known before it runs
         sizes.check_output(size, max_rows)
@@ -187,11 +190,8 @@ def simulate(
     chosen, why = choose_method(ode, t_end, rtol) if method == "auto" else (method, "")
     if ode.dae.modal_groups and method == "auto":
         chosen, why = "auto", ""  # chosen segment by segment, for the modes of each
-    if chosen == "exact" and not is_lti(ode):
-        raise NetsimError(
-            "method 'exact' needs a linear, time-invariant network (no nonlinear elements, "
-            "internal states or time-varying sources); use a solve_ivp method such as LSODA"
-        )
+    if chosen == "exact" and not exact_ok:
+        raise NetsimError(exact_problem(ode))
     unaccounted = sorted({g.type_name for g in dae.groups if not g.energy_accounted()})
     attempts = [(chosen, rtol, atol)]
     if method == "auto":
@@ -358,12 +358,9 @@ def _run_segments(ode, t_end, t_out, method, rtol, atol, builtin, events, progre
                     ode = _switch(ode, cache, fired, t0, x, v, z, E, record)
                     continue
             m = _auto_method(ode, t_end - t0, rtol) if method == "auto" else method
-            if m == "exact" and not is_lti(ode):
-                raise NetsimError(
-                    "method 'exact' needs a linear, time-invariant network (no nonlinear "
-                    "elements, internal states or time-varying sources); use a solve_ivp method "
-                    "such as LSODA"
-                )
+            problem = exact_problem(ode) if m == "exact" else None
+            if problem:
+                raise NetsimError(problem)
             if m not in used:
                 used.append(m)
             if m == "exact":
@@ -502,11 +499,12 @@ def _fire_at_start(ode: ReducedODE, t0: float, t_end: float):
 
 # -- the exact path ---------------------------------------------------------------------------
 def _run_exact(ode, t0, t_end, t_out, builtin, events) -> _Run:
-    """One segment from ``t0`` on the exact flow of its (LTI) modes, to ``t_end`` or to the
-    first guard crossing, located on each step's interpolant (see :mod:`netsim.linear`)."""
-    ls = linear_system(ode)
+    """One segment from ``t0`` on the exact flow of its (linear) modes, to ``t_end`` or to the
+    first guard crossing, located on each step's interpolant (see :mod:`netsim.linear`); with
+    inputs that are polynomials in t, piece by piece between their breakpoints."""
+    ls = exact_system(ode, t0, t_end)
     lay = ode.layout
-    w0 = np.concatenate([ode.y0[lay.motion], [1.0]])
+    w0 = ls.initial(ode.y0[lay.motion])
     E0 = ode.y0[lay.energies]
     outputs = np.linspace(0.0, t_end, MIN_STEPS + 1) if t_out is None else t_out
     horizon = t_end - t0
@@ -514,8 +512,7 @@ def _run_exact(ode, t0, t_end, t_out, builtin, events) -> _Run:
     guards = _guards(ode)
     while True:
         try:
-            flow = ExactFlow(
-                ls,
+            flow = ls.flow(
                 w0,
                 horizon,
                 np.clip(local, 0.0, horizon),
@@ -599,7 +596,7 @@ def _exact_outputs(ode, ls, flow: ExactFlow, outputs, run_end, E0, stopped: bool
     if not stopped and run_end < outputs[-1] and (len(t) == 0 or t[-1] < run_end):
         t = np.append(t, run_end)
     W, E = flow.at(t)
-    x, v, a = ls.Cx @ W, ls.Cv @ W, ls.Ca @ W
+    x, v, a = ls.motion(t, W)
     return t, _y_of(ode, W, E, E0), (x, v, a, np.zeros((0, len(t))))
 
 
@@ -1136,9 +1133,10 @@ def _auto_method(ode: ReducedODE, t_end: float = 1.0, rtol: float = 1e-9) -> str
 def choose_method(ode: ReducedODE, t_end: float, rtol: float) -> tuple[str, str]:
     """(method, why) that ``auto`` uses for ``ode`` over a run of ``t_end`` [s] at ``rtol``.
 
-    The exact flow for a linear time-invariant network of up to ``AUTO_EXACT_LIMIT`` motion
-    states; RK45 when elements have internal states (non-smooth laws such as yield, where LSODA
-    can stall at the switch); LSODA for other networks of up to ``AUTO_EXACT_LIMIT`` states (it
+    The exact flow for a linear network of up to ``AUTO_EXACT_LIMIT`` motion states whose
+    inputs are polynomials between breakpoints (:func:`netsim.linear.exact_problem`); RK45 when
+    elements have internal states (non-smooth laws such as yield, where LSODA can stall at the
+    switch); LSODA for other networks of up to ``AUTO_EXACT_LIMIT`` states (it
     switches between Adams and BDF itself, and its dense Jacobian is cheap there).  Above that,
     by stiffness, not size: the eigenvalue of largest modulus of the Jacobian at the start
     (:func:`fastest_mode`) limits an explicit method's step to about 3 / |lambda| for
@@ -1147,8 +1145,8 @@ def choose_method(ode: ReducedODE, t_end: float, rtol: float) -> tuple[str, str]
     does not need: BDF with the sparse Jacobian.  Otherwise an explicit Runge-Kutta method
     (DOP853 at rtol below 1e-7, RK45 above), which then takes no more steps than accuracy needs.
     """
-    if is_lti(ode) and ode.n_motion <= AUTO_EXACT_LIMIT:
-        return "exact", "linear time-invariant: the exact flow"
+    if ode.n_motion <= AUTO_EXACT_LIMIT and exact_problem(ode) is None:
+        return "exact", "linear: the exact flow"
     if ode.nz:
         return "RK45", "elements with internal states (non-smooth laws)"
     if len(ode.y0) <= AUTO_EXACT_LIMIT:
