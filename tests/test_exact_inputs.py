@@ -252,7 +252,12 @@ def test_every_kind_of_prescribed_table_runs_exactly_and_matches_a_tight_time_st
     f = table(fn["t"], fn["v"], unit=unit)
     net = (
         netsim.Network("drive")
-        .node("base", v0=5.0 if kind == "velocity" else 0.0, prescribed={kind: f})
+        # a velocity or position table gives the node's v0 itself (3 m/s for the position)
+        .node(
+            "base",
+            v0=None if kind == "position" else (5.0 if kind == "velocity" else 0.0),
+            prescribed={kind: f},
+        )
         .mass("m", 10.0, v0=5.0 if kind == "velocity" else 0.0)
         .spring("k", "m", "base", k=4e4)
         .damper("c", "m", "base", c=150.0)
@@ -350,8 +355,8 @@ def test_a_measured_pulse_runs_exactly_and_agrees_with_the_time_stepper():
 MODEL = """\
 name: occupant
 nodes:
-  vehicle: {{v0: 15.858 m/s, prescribed: {{acceleration: {{pulse: {data}, curve: 93, cfc: 60}}}}}}
-  occupant: {{mass: 75 kg, v0: 15.858 m/s}}
+  vehicle: {{prescribed: {{acceleration: {{pulse: {data}, curve: 93, cfc: 60}}}}}}
+  occupant: {{mass: 75 kg, v0: 57.09 km/h}}
 elements:
   belt: {{type: contact, from: occupant, to: vehicle, k: 50 kN/m, c: 1 kN*s/m, gap: 5 cm}}
 simulate: {{t_end: 0.12 s, dt: 1 ms, method: exact}}
