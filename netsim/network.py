@@ -228,6 +228,14 @@ def _motion(name: str, prescribed: Any, fixed: bool, x0, v0):
             f"e.g. {{'acceleration': -200.0}}, got {prescribed!r}"
         )
     ((kind, fn),) = prescribed.items()
+    if kind in KINDS and isinstance(fn, dict | str):  # a time function's mapping, or '5 m/s'
+        unit = {"position": "m", "velocity": "m/s", "acceleration": "m/s^2"}[kind]
+        try:
+            fn = read_function(fn, unit, what=kind)
+        except KeyPathError as exc:
+            raise NetsimError(
+                f"node '{name}': prescribed.{key_path((kind, *exc.path))}: {exc.message}"
+            ) from None
     if kind not in KINDS:
         close = difflib.get_close_matches(str(kind), KINDS, n=1)
         hint = f"did you mean '{close[0]}'? " if close else ""

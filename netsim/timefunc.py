@@ -171,6 +171,19 @@ class TimeFunction:
             out = np.where(t == self.closed_end[0], self.closed_end[1], out)
         return out
 
+    def least(self) -> float:
+        """The least value of ``f`` over all t [unit]: exact on polynomial pieces (their ends and
+        the roots of their slope); with waves (half-sines), also sampled 200 times a period."""
+        p = self.poly
+        t = np.concatenate([p.x[np.isfinite(p.x)], self.breakpoints])
+        slope_roots = p.derivative().roots(extrapolate=False)
+        t = np.concatenate([t, slope_roots[np.isfinite(slope_roots)]])
+        for w in self.waves:
+            n = max(2, int(200 * (w.e - w.s) * w.w / (2 * np.pi)) + 2)
+            t = np.concatenate([t, np.linspace(w.s, w.e, n, endpoint=False)])
+        t = np.concatenate([t, np.nextafter(t, -np.inf), np.nextafter(t, np.inf)])
+        return float(np.min(self(t), initial=np.inf))
+
     def __repr__(self) -> str:
         what = (self.mapping or {}).get("shape") or next(
             (k for k in FORMS if k in (self.mapping or {})), "derived"

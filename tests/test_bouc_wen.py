@@ -161,6 +161,11 @@ def test_model_file_runs(tmp_path):
         ("d_y: 1 cm", "d_y: 0 cm", "bw.yaml:6 elements.bw.d_y: d_y must be > 0 m"),
         ("alpha: 0.05", "alpha: 0.05, n: -1", "bw.yaml:6 elements.bw.n: n must be > 0"),
         ("alpha: 0.05", "alpha: 0.05, beta: -0.5", "bw.yaml:6 elements.bw.beta: beta must be >= 0"),
+        (
+            "alpha: 0.05",
+            "alpha: 0.05, beta: 0.1, gamma: -0.5",
+            "bw.yaml:6 elements.bw: element 'bw' (bouc-wen): beta + gamma = -0.4: it must be > 0",
+        ),
     ],
 )
 def test_bad_parameters(tmp_path, capsys, old, new, expected):

@@ -294,6 +294,16 @@ def run_bad(tmp_path, capsys, text):
         ("N: 9.81 N", "N: 9.81 m", r"model.yaml:12 elements.friction.N: '9.81 m' has units of m"),
         ("N: 9.81 N", "N: -9.81 N", r"model.yaml:12 elements.friction.N: N must be >= 0 N"),
         (
+            "N: 9.81 N",
+            "N: {table: {t: [0 s, 50 ms, 0.1 s], value: [10 N, -10 N, 10 N]}}",
+            r"model.yaml:12 elements.friction: .*N: the normal force falls to -10 N",
+        ),
+        (
+            "N: 9.81 N",
+            "N: {shape: half-sine, amplitude: -10 N, duration: 0.1 s}",
+            r"model.yaml:12 elements.friction: .*N: the normal force falls to -10 N",
+        ),
+        (
             "  spring:   {type: spring, from: block, to: wall, k: 100 N/m}",
             "  spring:   {type: friction, from: block, to: wall, mu_s: 0.6, mu_k: 0.4, N: 1 N}",
             r"model.yaml:12 elements.friction: friction 'friction' between 'block' and 'belt' "
@@ -363,3 +373,12 @@ def test_netsim_elements_lists_friction_with_its_parameters_and_units(capsys):
     for line in ("mu_s     [-]", "mu_k     [-]", "N        [N]", "v_reg    [m/s]"):
         assert line in block, block
     assert "modes: stick, slip+, slip-, regularised" in block
+
+
+def test_a_python_normal_force_that_turns_negative_stops_the_run():
+    """A callable N is only known as it is called: the run stops where it turns negative,
+    rather than letting friction push the block along its slip."""
+    net = netsim.Network("n").mass("m", 1.0, v0=1.0).fixed("w")
+    net.add("fr", "friction", "m", "w", mu_s=0.5, mu_k=0.4, N=lambda t: 10.0 - 400.0 * t)
+    with pytest.raises(netsim.NetsimError, match="normal force N.t. = .* is negative"):
+        netsim.simulate(net, 0.1, dt=1e-3, method="RK45")

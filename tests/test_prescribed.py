@@ -112,3 +112,30 @@ def test_bad_prescribed_nodes_are_one_line_errors(tmp_path, capsys, node, messag
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err
     assert "m.yaml:3 " in err and message in err, err
+
+
+def test_the_api_takes_a_prescribed_motion_as_a_mapping():
+    """As in a model file: a half-sine base deceleration given as a mapping with units; the
+    base's velocity at the end is v0 - 2 A T / pi."""
+    A, T = 20 * 9.80665, 0.08
+    net = (
+        netsim.Network("sled")
+        .node(
+            "base",
+            v0=10.0,
+            prescribed={
+                "acceleration": {"shape": "half-sine", "amplitude": "-20 g", "duration": "80 ms"}
+            },
+        )
+        .mass("m", 1.0, v0=10.0)
+        .spring("k", "m", "base", k=1e4)
+    )
+    res = netsim.simulate(net, 0.1, dt=1e-3)
+    assert res["base.v"][-1] == pytest.approx(10.0 - 2 * A * T / np.pi, rel=1e-12)
+    with pytest.raises(netsim.NetsimError, match="prescribed.acceleration.amplitude: '-20' has no"):
+        netsim.Network("s").node(
+            "b",
+            prescribed={
+                "acceleration": {"shape": "half-sine", "amplitude": "-20", "duration": "80 ms"}
+            },
+        )

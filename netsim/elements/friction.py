@@ -8,6 +8,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from netsim.elements.base import Output, Parameter, TwoNodeElement, register
+from netsim.errors import NetsimError
 from netsim.timefunc import TimeFunction
 
 STICK, SLIP_POS, SLIP_NEG, REGULARISED = 0, 1, 2, 3
@@ -97,6 +98,13 @@ class Friction(TwoNodeElement):
                 f"mu_s = {params['mu_s']:g} is below mu_k = {params['mu_k']:g}: the static "
                 "coefficient must be at least the kinetic one"
             )
+        N = params["N"]
+        if isinstance(N, TimeFunction) and N.least() < 0:
+            # a negative normal force would make Coulomb friction push along the slip
+            return (
+                f"N: the normal force falls to {N.least():g} N; it must stay >= 0 N at every "
+                "time (friction with a pulling normal force would drive the slip)"
+            )
         return None
 
     @classmethod
@@ -124,6 +132,11 @@ class Friction(TwoNodeElement):
             out[i] = f(t)
         for i, f in self._scalar:
             out[i] = [float(f(tk)) for tk in t]
+            if np.any(out[i] < 0):  # a Python callable is checked as it is called
+                raise NetsimError(
+                    f"friction '{self.names[i]}': the normal force N(t) = {out[i].min():g} N at "
+                    f"t = {t[int(np.argmin(out[i]))]:g} s is negative; it must stay >= 0 N"
+                )
         return out
 
     def bind(self, link_forces: Callable[..., np.ndarray], owner: Any = None) -> None:

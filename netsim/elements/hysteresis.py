@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -55,6 +55,16 @@ class BoucWen(TwoNodeElement):
     n_states: ClassVar[int] = 1
     declared_states = (Output("z", "", "hysteretic variable (hysteretic force / ((1-alpha) F_y))"),)
     declared_outputs = (*TwoNodeElement.declared_outputs, *declared_states)
+
+    @classmethod
+    def check_values(cls, params: dict[str, Any]) -> str | None:
+        if params["beta"] + params["gamma"] <= 0:
+            # then |z| grows without bound under monotone loading: no yield, F_y means nothing
+            return (
+                f"beta + gamma = {params['beta'] + params['gamma']:g}: it must be > 0 for the "
+                "hysteretic force to saturate at a yield level (e.g. beta = gamma = 0.5)"
+            )
+        return None
 
     def __init__(self, names, nodes, params, n_nodes):
         super().__init__(names, nodes, params, n_nodes)
