@@ -1012,12 +1012,36 @@ class _EventTable:
             val[reb] = Y[self._vrow[p[reb]], columns[reb]]
         return g, val
 
+    def _grid_from_states(self, Y: np.ndarray, rows: np.ndarray):
+        """(function, value) of events ``rows`` (all read from the states) at every column of
+        Y, each (rows, k)."""
+        k = Y.shape[1]
+
+        def pick(row_of: np.ndarray, nodes: np.ndarray, rest: np.ndarray) -> np.ndarray:
+            r = row_of[nodes]
+            out = np.repeat(rest[:, None], k, axis=1)
+            out[r >= 0] = Y[r[r >= 0]]
+            return out
+
+        p, q = self.p[rows], self.q[rows]
+        zero = np.zeros(len(rows))
+        g = pick(self._vrow, p, zero) - pick(self._vrow, q, zero)
+        val = pick(self._xrow, p, self._x_still[p]) - pick(self._xrow, q, self._x_still[q])
+        reb = np.flatnonzero(self.rebound[rows])
+        if len(reb):  # a = J s + b at the nodes' velocity rows
+            vr = self._vrow[p[reb]]
+            g[reb] = self._J[vr] @ Y[: self.ode.n_motion] + self._b[vr, None]
+            val[reb] = Y[vr]
+        return g, val
+
     def values(self, t, Y, rows=None, columns=None, direct=True):
         """(function, value) of events ``rows`` (default all) at the states Y, each (rows, k);
         with ``columns``, event ``rows[j]`` only at column ``columns[j]`` (each (len,)), read
         from the states where they hold it (``direct``)."""
         ode = self.ode
         rows = np.arange(len(self.p)) if rows is None else rows
+        if columns is None and direct and self._direct(rows).all():
+            return self._grid_from_states(Y, rows)
         if columns is not None and direct:
             # crushes of state nodes straight from Y; the rest from the network at their
             # instants only (a root search evaluates each bracket at its own instant)

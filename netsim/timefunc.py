@@ -57,10 +57,12 @@ import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator, PPoly
+
+if TYPE_CHECKING:
+    from scipy.interpolate import PPoly
 
 from netsim.curves import read_columns, resolve
 from netsim.errors import KeyPathError, NetsimError
@@ -208,7 +210,7 @@ class TimeFunction:
             c[-1, starts >= w.e] += w.integral
             waves.append(Wave(w.s, w.e, -w.b / w.w, w.a / w.w, w.w))
         out = TimeFunction(
-            PPoly(c, poly.x),
+            type(poly)(c, poly.x),
             waves,
             unit=unit or _times(self.unit, "s"),
             breakpoints=self.breakpoints,
@@ -303,12 +305,16 @@ def _piecewise(knots: Sequence[float], c: np.ndarray, before: float, after: floa
     full = np.zeros((c.shape[0], c.shape[1] + 2))
     full[:, 1:-1] = c
     full[-1, 0], full[-1, -1] = before, after
+    from scipy.interpolate import PPoly  # imported on first use: it costs a cold start 0.3 s
+
     return PPoly(full, np.concatenate([[x[0] - PAD], x, [x[-1] + PAD]]))
 
 
 def _table_poly(t: np.ndarray, v: np.ndarray, interpolation: str, after: str) -> PPoly:
     last = float(v[-1]) if after == "hold" else 0.0
     if interpolation == "pchip":
+        from scipy.interpolate import PchipInterpolator
+
         p = PchipInterpolator(t, v)
         return _piecewise(p.x, p.c, float(v[0]), last)
     slopes = np.diff(v) / np.diff(t)
