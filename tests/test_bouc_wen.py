@@ -175,3 +175,34 @@ def test_bad_parameters(tmp_path, capsys, old, new, expected):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "Traceback" not in err, err
     assert expected in err, err
+
+
+@pytest.mark.parametrize("alpha, amplitude", [(0.1, 3.0), (0.0, 1.5)])
+def test_a_simulated_loop_over_a_prescribed_sine_deflection_is_the_dissipated_energy(
+    alpha, amplitude
+):
+    """netsim itself drives the spring: a prescribed node ('ram', acceleration -d0 w^2 sin w t
+    from v0 = d0 w, so x = d0 sin w t) against a wall.  Over the last of 5 periods the area of
+    the (d, f) loop from the output columns, the dissipated energy netsim reports, and the
+    closed form agree.  (An unrelated mass on a spring gives the model the mass it needs.)"""
+    d0, w = amplitude * D_Y, 2 * np.pi * 5.0
+    period = 2 * np.pi / w
+    net = (
+        netsim.Network("ram")
+        .node("ram", v0=d0 * w, prescribed={"acceleration": lambda t: -d0 * w * w * np.sin(w * t)})
+        .fixed("wall")
+        .mass("dummy", 1.0)
+        .spring("hold", "dummy", "wall", k=1e3)
+    )
+    net.add("bw", "bouc-wen", "ram", "wall", F_y=F_Y, d_y=D_Y, alpha=alpha)
+    n = 4000
+    res = netsim.simulate(net, 5 * period, dt=period / n, method="DOP853", rtol=1e-11, atol=1e-14)
+    last = slice(len(res.t) - n - 1, len(res.t))
+    d, f = res["bw.d"][last], res["bw.f"][last]
+    assert np.max(np.abs(d - d0 * np.sin(w * res.t[last]))) < 1e-9 * d0  # the deflection driven
+    loop = np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(d))
+    dissipated = res.energy["dissipated"][last]
+    area = steady_loop_area(alpha, d0)
+    assert dissipated[-1] - dissipated[0] == pytest.approx(area, rel=1e-7)
+    assert loop == pytest.approx(area, rel=1e-6)  # 4000 trapezoids
+    assert res.energy_balance_error < 1e-8
