@@ -224,7 +224,9 @@ def single_mass_models() -> list[Path]:
     out = []
     for path in sorted((ROOT / "models").glob("*.yaml")):
         net = spec.load(path).network()
-        if sum(nd.mass > 0 for nd in net.nodes.values()) == 1:
+        driven = any(nd.prescribed is not None for nd in net.nodes.values())
+        # a vehicle model: one mass, and no motion given (not the occupant model)
+        if sum(nd.mass > 0 for nd in net.nodes.values()) == 1 and not driven:
             out.append(path)
     return out
 
