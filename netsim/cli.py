@@ -224,9 +224,12 @@ def summary(name: str, net, res) -> str:
         f"method {res.info.get('method')}"
         + (f" ({res.info['method_reason']})" if "method_reason" in res.info else "")
         + f", t_end {res.t[-1]:g} s",
-        f"{'crush of':<12}{'max crush [m]':>15}{'at [ms]':>10}{'first peak [m]':>16}{'at [ms]':>10}"
-        f"{'rebound v [m/s]':>17}{'at [ms]':>10}",
     ]
+    if res.crush:  # none in a component test, where a driven node is all that moves
+        lines.append(
+            f"{'crush of':<12}{'max crush [m]':>15}{'at [ms]':>10}{'first peak [m]':>16}"
+            f"{'at [ms]':>10}{'rebound v [m/s]':>17}{'at [ms]':>10}"
+        )
 
     def num(value: float, fmt: str, scale: float = 1.0) -> str:
         return "-" if math.isnan(value) else format(value * scale, fmt)

@@ -575,11 +575,12 @@ class Model:
                 if exc.where:
                     raise
                 raise NetsimError(exc.message, self.where("nodes", name)) from None
-        if not any(n.mass > 0 for n in net.nodes.values()):
-            # a crash model is the motion of masses: without one there is nothing to report
+        if not any(n.mass > 0 or n.prescribed is not None for n in net.nodes.values()):
+            # a crash model is the motion of masses, or a component driven by a given motion
+            # (a test at constant speed): without either there is nothing to report
             raise NetsimError(
-                "the network has no mass: give at least one node a mass (e.g. car: {mass: "
-                "873 kg, v0: 10 m/s})",
+                "the network has no mass and no driven node: give at least one node a mass "
+                "(e.g. car: {mass: 873 kg, v0: 10 m/s}) or a prescribed motion",
                 self.where("nodes"),
             )
         for name, el in spec.elements.items():

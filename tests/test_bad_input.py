@@ -253,7 +253,8 @@ def run_both(tmp_path, capsys, text, *extra):
         (
             "  car:   {mass: 873 kg, v0: 35 km/h}",
             "  car:   {}",
-            r"model.yaml:2 nodes: the network has no mass: give at least one node a mass",
+            r"model.yaml:2 nodes: the network has no mass and no driven node: give at least one "
+            r"node a mass",
         ),
     ],
 )

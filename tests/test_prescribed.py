@@ -139,3 +139,23 @@ def test_the_api_takes_a_prescribed_motion_as_a_mapping():
                 "acceleration": {"shape": "half-sine", "amplitude": "-20", "duration": "80 ms"}
             },
         )
+
+
+def test_a_component_test_at_constant_speed_needs_no_mass(tmp_path, capsys):
+    """A ram driven at 2 m/s into a spring (1 MN/m) and a damper (1 kN s/m): the ram's force
+    is k v t + c v, and a model file with a driven node but no mass runs."""
+    from netsim.cli import main
+
+    model = tmp_path / "component.yaml"
+    model.write_text(
+        "name: component\nnodes:\n  ram: {prescribed: {velocity: 2 m/s}}\n"
+        "  wall: {fixed: true}\nelements:\n"
+        "  k: {type: spring, from: ram, to: wall, k: 1 MN/m}\n"
+        "  c: {type: damper, from: ram, to: wall, c: 1 kN*s/m}\n"
+        "simulate: {t_end: 100 ms, dt: 10 ms}\n"
+    )
+    out = tmp_path / "r.csv"
+    assert main(["simulate", str(model), "--out", str(out)]) == 0
+    r = np.genfromtxt(out, delimiter=",", names=True)
+    assert np.allclose(r["ramf"], 1e6 * 2.0 * r["t"] + 1e3 * 2.0, rtol=1e-12)
+    assert "max crush" not in capsys.readouterr().out  # nothing but the ram moves
