@@ -124,6 +124,7 @@ class ReducedODE:
         self._u_lu_regular = None
         self._Fu = None  # dF/du (all nodes), constant for linear networks
         self._jac_const = None
+        self._lean: tuple | None = None  # see _lean_parts: computed on the first rhs call
         x = dae.x0.copy()[:, None]
         v = np.where(dae.fixed, 0.0, dae.v0)[:, None]
         v[self._Z] = 0.0
@@ -390,7 +391,40 @@ class ReducedODE:
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         """The ODE's right-hand side f(t, y) for solve_ivp."""
+        if self._lean is None:
+            self._lean = self._lean_parts()
+        if self._lean:
+            # a linear time-invariant network of masses (every node a state or at rest): the
+            # motion rates are one sparse product; only the powers ask the elements
+            J, b = self._lean
+            tt = np.array([t])
+            x, v, z = self._split(y[:, None], tt)
+            diss, src = self.dae.powers(x, v, z, tt)
+            return np.concatenate([J @ y[: self.n_motion] + b, diss, src])
         return self.derivatives(np.array([t]), y[:, None])[:, 0]
+
+    def _lean_parts(self):
+        """(J, b) of ``s' = J s + b`` when :meth:`rhs` may use them (else ()): linear, time
+        invariant, no internal states, every free node inertial (no zero-mass unknowns, whose
+        velocities the powers would need), no rigid links, and energies the last two states."""
+        dae = self.dae
+        ok = (
+            self.linear
+            and self.nz == 0
+            and not dae.prescribed
+            and dae.links is None
+            and self.n1 + self.n0 == 0
+            and len(self.roles.first_order) == 0
+            and not self._alg_power
+            and all(g.time_invariant for g in dae.groups)
+            and self.layout.size == self.n_motion + 2
+        )
+        if not ok:
+            return ()
+        n = self.n_motion
+        J = self.jac(0.0, self.y0)[:n, :n].tocsr()
+        b = self.derivatives(np.zeros(1), np.zeros((len(self.y0), 1)))[:n, 0]
+        return J, b
 
     def _minv(self, mat: sp.csr_matrix) -> sp.csr_matrix:
         if self._m_diag is not None:
