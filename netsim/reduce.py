@@ -160,6 +160,8 @@ class ReducedODE:
         parked nodes stay where they are.  Returns ``y0``."""
         r = self.roles
         self.dae.x0[r.parked] = x[r.parked]
+        # the elements' held values (a permanent set) may have changed since: b with them
+        self._lean = None
         self._u_last = self._unknowns(x, v)
         self.y0 = self.layout.pack(x[r.inertial], v[r.inertial], self._states_q(x), z, energies)
         return self.y0
