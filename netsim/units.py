@@ -16,10 +16,12 @@ a quantity string is read with a strict grammar before pint sees any of it::
 Where an acceleration is expected, the unit ``g`` (also ``gn``, ``g0``) is the standard gravity
 9.80665 m/s^2, as crash data write it (``"-20 g"``); elsewhere pint reads ``g`` as the gram.
 
-Only the unit text goes to pint (``parse_units``), and its conversion factor to the target unit
-is cached, so a fit that reads the same units thousands of times parses each once.  The pint
-registry is built on first use (its parsed definitions cached on disk), so a model given in
-plain numbers never pays for it.
+Common units (SI and its prefixes of m, g, s, N, J, W, Pa, Hz; h, min), joined by ``*``, ``/``
+or spaces with small powers, are read by a table (``_SIMPLE``) and never reach pint; the rest,
+and every unit of a wrong dimension (for pint's words in the message), goes to pint: only the
+unit text (``parse_units``).  Conversion factors are cached, so a fit that reads the same
+units thousands of times parses each once.  The pint registry is built on first use (its
+parsed definitions cached on disk), so a model in common units never pays for it.
 """
 
 from __future__ import annotations
@@ -137,9 +139,93 @@ GRAVITY = ("g", "gn", "g0")  # unit texts read as the standard gravity 9.80665 m
 _ACCELERATION = {"[length]": 1, "[time]": -2}
 
 
+# The common units, read without pint: building pint's registry is most of a small model's
+# cold start (half a second).  Dimensions are exponents of (kg, m, s); anything not in this
+# table (or in parentheses) goes to pint, and so does every unit whose dimension is wrong, for
+# pint's words in the message.
+_BASE = {
+    "m": (1.0, (0, 1, 0)),
+    "g": (1e-3, (1, 0, 0)),  # the gram; the gravity only where an acceleration goes
+    "s": (1.0, (0, 0, 1)),
+    "N": (1.0, (1, 1, -2)),
+    "J": (1.0, (1, 2, -2)),
+    "W": (1.0, (1, 2, -3)),
+    "Pa": (1.0, (1, -1, -2)),
+    "Hz": (1.0, (0, 0, -1)),
+}
+_PREFIX = {"": 1.0, "k": 1e3, "M": 1e6, "G": 1e9, "c": 1e-2, "m": 1e-3, "u": 1e-6, "µ": 1e-6}
+_SIMPLE = {p + b: (f * v, d) for b, (v, d) in _BASE.items() for p, f in _PREFIX.items()}
+_SIMPLE.update({"h": (3600.0, (0, 0, 1)), "min": (60.0, (0, 0, 1))})
+_SIMPLE.pop("Ms")  # not a unit anyone means
+_GRAVITY_SI = (9.80665, (0, 1, -2))
+
+
+def _simple(unit: str) -> tuple[float, tuple[int, ...]] | None:
+    """(SI factor, dimension) of a unit of names from ``_SIMPLE`` joined by ``*``, ``/`` or
+    spaces with small powers (no parentheses); None for anything else."""
+    if not unit:
+        return 1.0, (0, 0, 0)
+    factor, dims, sign, pending = 1.0, [0, 0, 0], 1, None
+    pos, expect_power, last = 0, False, "op"
+    for m in _TOKEN.finditer(unit):
+        if m.start() != pos:
+            return None
+        pos = m.end()
+        kind, tok = m.lastgroup, m.group()
+        if kind != "sp":
+            if kind == "name" and last != "op":
+                sign = 1  # a space between two operands multiplies: "kg m/s" is kg*m/s
+            last = kind
+        if kind == "name":
+            if tok not in _SIMPLE:
+                return None
+            pending = (_SIMPLE[tok], sign)
+            f, d = _SIMPLE[tok]
+            factor *= f**sign
+            dims = [a + sign * b for a, b in zip(dims, d)]
+        elif kind == "pow":
+            expect_power = True
+        elif kind == "num":
+            if expect_power and pending is not None:
+                (f, d), sg = pending
+                n = int(tok) - 1  # the name already counted once
+                factor *= f ** (sg * n)
+                dims = [a + sg * n * b for a, b in zip(dims, d)]
+                expect_power, pending = False, None
+            elif tok == "1" and pos == len(tok):
+                pass  # the leading 1 of 1/s
+            else:
+                return None
+        elif kind == "op":
+            sign = -1 if tok == "/" else 1
+        elif kind == "sp":
+            continue
+        else:  # parentheses: pint
+            return None
+    if pos != len(unit) or expect_power:
+        return None
+    return factor, tuple(dims)
+
+
+def _fast_factor(unit: str, target: str) -> float | None:
+    """:func:`_factor` without pint where both units are simple and agree (else None)."""
+    goal = _simple(target)
+    if goal is None:
+        return None
+    if unit in GRAVITY and goal[1] == _GRAVITY_SI[1]:
+        return _GRAVITY_SI[0] / goal[0]
+    source = _simple(unit)
+    if source is None or source[1] != goal[1]:
+        return None
+    return source[0] / goal[0]
+
+
 @functools.lru_cache(maxsize=1024)
 def _factor(unit: str, target: str) -> float:
     """SI value of one ``unit`` expressed in ``target`` (checked for dimension)."""
+    fast = _fast_factor(unit, target)
+    if fast is not None:
+        return fast
     ureg = registry()
     goal = ureg.parse_units(target) if target else ureg.dimensionless
     if unit in GRAVITY and ureg.Quantity(1, goal).dimensionality == _ACCELERATION:

@@ -86,7 +86,9 @@ def test_units_are_parsed_once(monkeypatch):
     monkeypatch.setattr(ureg, "parse_units", counting)
     for i in range(50):
         assert units.to_si(f"{i} kN*s/m", "N*s/m") == pytest.approx(1000.0 * i)
-    assert calls.count("kN*s/m") == 1
+        assert units.to_si(f"{i} lbf", "N") == pytest.approx(4.4482216152605 * i)
+    assert calls.count("kN*s/m") == 0  # a common unit: read without pint at all
+    assert calls.count("lbf") == 1  # pint, once
 
 
 # -- output size -------------------------------------------------------------------------------
@@ -148,3 +150,58 @@ def test_the_limit_and_max_rows():
     # no float overflow for absurd steps
     assert sizes.estimate_output(_network(), 1e300, 5e-324).rows == 10**18
     assert np.isfinite(sizes.estimate_output(_network(), 0.3, 1e-15).bytes)
+
+
+def test_common_units_are_read_without_pint_and_agree_with_it():
+    """The table of common units (netsim.units._SIMPLE) against pint itself, on random
+    products, quotients and powers of them, in random targets; and anything else (a unit not
+    in the table, parentheses, a wrong dimension) is left to pint."""
+    import random
+
+    from netsim import units
+
+    ureg = units.registry()
+    names = sorted(units._SIMPLE)
+    targets = ["", "kg", "m", "s", "N", "N/m", "N*s/m", "m/s", "m/s^2", "J", "1/s", "N*s^2/m"]
+    rng = random.Random(7)
+    checked = 0
+    for _ in range(3000):
+        parts = [rng.choice(names) + rng.choice(["", "", "^2", "**3", "^-1"]) for _ in range(3)]
+        ops = [rng.choice(["*", "/", " "]) for _ in range(2)]
+        text = parts[0] + ops[0] + parts[1] + ops[1] + parts[2]
+        for target in targets:
+            fast = units._fast_factor(text, target)
+            if fast is None:
+                continue
+            goal = ureg.parse_units(target) if target else ureg.dimensionless
+            ref = ureg.Quantity(1.0, ureg.parse_units(text)).to(goal).magnitude
+            assert fast == pytest.approx(ref, rel=1e-12), (text, target)
+            checked += 1
+    assert checked > 100
+    assert units._fast_factor("g", "m/s^2") == 9.80665  # the gravity where an acceleration goes
+    assert units._fast_factor("g", "kg") == 1e-3  # the gram elsewhere
+    assert units._fast_factor("kg", "m") is None  # a wrong dimension: pint words the message
+    assert units._fast_factor("(kN*s)/m", "N*s/m") is None
+    assert units._fast_factor("lbf", "N") is None
+
+
+def test_a_model_in_common_units_never_builds_pint(tmp_path):
+    """Building pint's registry is half a second of a small model's cold start."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    code = (
+        "import sys, netsim.cli\n"
+        "netsim.cli.main(['simulate', sys.argv[1]])\n"
+        "print('pint' in sys.modules)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code, str(root / "models" / "maxwell.yaml")],
+        capture_output=True,
+        text=True,
+        env={**__import__("os").environ, "PYTHONPATH": str(root)},
+        check=True,
+    ).stdout
+    assert out.strip().endswith("False"), out
