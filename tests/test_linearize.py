@@ -340,7 +340,8 @@ def test_random_networks_flow_of_a_matches_the_independent_reference(spec):
         if i < len(spec.masses):
             got = Y[lin.outputs.index(f"{name}.v")]
             assert np.max(np.abs(got - V[i])) <= 1e-8 * vscale, name
-    assert not np.any(lin.e)
+    # no affine term (nothing is preloaded): zero up to the round-off of A's largest entries
+    assert np.max(np.abs(lin.e)) <= 1e-14 * np.max(np.abs(lin.A))
     # the polynomial's roots are A's eigenvalues (a monic polynomial of the right degree)
     assert len(lin.characteristic_polynomial) == len(lin.states) + 1
 
