@@ -66,6 +66,7 @@ SUBSAMPLES = 4  # event samples per time step of a solve_ivp run
 # round-off of an event function evaluated from a time-stepper's dense output, relative to the
 # largest value it takes over the run: below it, the function's sign is noise
 ROUND_OFF = 1e-13
+SAMPLE_VALUES = 4_000_000  # numbers sampled at once to locate a time-stepper's events
 LOOSE_ENERGY = 1e-4  # an accepted result whose balance is worse than this gets a warning
 MAX_RHS_CALLS = 5_000_000  # right-hand sides of one run: beyond, the solver has stalled
 
@@ -1077,25 +1078,63 @@ class _EventTable:
 
 def _locate_builtin_ivp(ode, run: _Run, builtin, sol, dense, run_end) -> None:
     """Crush peaks and rebounds of a time-stepper's run: sampled at its steps and
-    ``SUBSAMPLES - 1`` points inside each, refined on its dense output for all at once."""
+    ``SUBSAMPLES - 1`` points inside each, refined on its dense output for all at once.
+
+    The samples are taken in blocks of instants, so that neither the states nor the events'
+    values at once exceed ``SAMPLE_VALUES`` numbers (a 10,000-mass chain would need a GB); when
+    more than one block is needed they are taken twice, first for each event's scale (its
+    noise floor, as :func:`netsim.events.brackets` sets it), then for its sign changes."""
     table = _EventTable(ode, builtin)
     frac = np.arange(SUBSAMPLES) / SUBSAMPLES
     ts = (sol.t[:-1, None] + frac[None, :] * np.diff(sol.t)[:, None]).ravel()
     ts = np.append(ts, sol.t[-1])
-    Ys = dense(ts)
-    Ys[:, ::SUBSAMPLES] = sol.y
-    # events in chunks, so that their samples stay within a few tens of MB
-    chunk = max(1, 4_000_000 // len(ts))
-    found = []  # (event, lo, hi, g_lo, g_hi, round-off of g)
-    first, last = np.empty(len(builtin)), np.empty(len(builtin))
-    for lo in range(0, len(builtin), chunk):
-        rows = np.arange(lo, min(lo + chunk, len(builtin)))
-        G, VAL = table.values(ts, Ys, rows)
-        first[rows], last[rows] = VAL[:, 0], VAL[:, -1]
-        for r, k in enumerate(rows):
-            i, j = brackets(G[r], builtin[k].direction)
-            noise = ROUND_OFF * float(np.max(np.abs(G[r]), initial=0.0))
-            found += [(k, ts[a], ts[b], G[r, a], G[r, b], noise) for a, b in zip(i, j)]
+    n_ev = len(builtin)
+    width = max(2, SAMPLE_VALUES // max(len(ode.y0), n_ev, 1))
+    blocks = [slice(lo, min(lo + width, len(ts))) for lo in range(0, len(ts), width)]
+
+    def sampled(block: slice) -> tuple[np.ndarray, np.ndarray]:
+        Ys = dense(ts[block])
+        steps = np.arange(block.start, block.stop)
+        on = steps % SUBSAMPLES == 0  # the steps' own ends: the solver's values, not the dense's
+        Ys[:, on] = sol.y[:, steps[on] // SUBSAMPLES]
+        return table.values(ts[block], Ys)
+
+    cached = sampled(blocks[0]) if len(blocks) == 1 else None
+    scale = np.zeros(n_ev)
+    first, last = np.empty(n_ev), np.empty(n_ev)
+    for n, block in enumerate(blocks):
+        G, VAL = cached if cached is not None else sampled(block)
+        scale = np.maximum(scale, np.max(np.abs(G), axis=1, initial=0.0))
+        if n == 0:
+            first = VAL[:, 0].copy()
+        last = VAL[:, -1].copy()
+    floor = NOISE * np.maximum(scale, 1e-300)
+    direction = np.array([np.sign(e.direction) for e in builtin], dtype=float)
+    found: list[tuple] = []
+    # the last significant sample of each event before the present block: (index, value)
+    prev_i, prev_g = np.full(n_ev, -1), np.zeros(n_ev)
+    for block in blocks:
+        G = cached[0] if cached is not None else sampled(block)[0]
+        sig = np.abs(G) > floor[:, None]
+        cols = np.arange(block.start, block.stop)
+        idx = np.where(sig, cols[None, :], -1)
+        # the index of the last significant sample up to each one, carried over from before
+        idx = np.maximum.accumulate(np.hstack([prev_i[:, None], idx]), axis=1)
+        before = idx[:, :-1]  # the last significant sample before each sample of the block
+        k, j = np.nonzero(sig & (before >= 0))
+        i = before[k, j]
+        g_i = np.where(i >= block.start, G[k, np.maximum(i - block.start, 0)], prev_g[k])
+        g_j = G[k, j]
+        change = np.sign(g_j) != np.sign(g_i)
+        change &= (direction[k] == 0) | (np.sign(g_j) == direction[k])
+        k, i, j, g_i, g_j = k[change], i[change], j[change], g_i[change], g_j[change]
+        found += zip(k, ts[i], ts[cols[j]], g_i, g_j, ROUND_OFF * scale[k])
+        has = idx[:, -1] >= 0
+        last_i = idx[has, -1]
+        prev_g[has] = np.where(
+            last_i >= block.start, G[has, np.maximum(last_i - block.start, 0)], prev_g[has]
+        )
+        prev_i = idx[:, -1]
     if found:
         ev, a, b, ga, gb, noise = (np.array(col) for col in zip(*found))
         cols = np.arange(len(ev))
