@@ -221,10 +221,15 @@ def summary(name: str, net, res) -> str:
     warnings and fallbacks."""
     lines = [
         f"{name}: {len(net.nodes)} nodes, {len(net.elements)} elements, "
-        f"method {res.info.get('method')}, t_end {res.t[-1]:g} s",
-        f"{'crush of':<12}{'max crush [m]':>15}{'at [ms]':>10}{'first peak [m]':>16}{'at [ms]':>10}"
-        f"{'rebound v [m/s]':>17}{'at [ms]':>10}",
+        f"method {res.info.get('method')}"
+        + (f" ({res.info['method_reason']})" if "method_reason" in res.info else "")
+        + f", t_end {res.t[-1]:g} s",
     ]
+    if res.crush:  # none in a component test, where a driven node is all that moves
+        lines.append(
+            f"{'crush of':<12}{'max crush [m]':>15}{'at [ms]':>10}{'first peak [m]':>16}"
+            f"{'at [ms]':>10}{'rebound v [m/s]':>17}{'at [ms]':>10}"
+        )
 
     def num(value: float, fmt: str, scale: float = 1.0) -> str:
         return "-" if math.isnan(value) else format(value * scale, fmt)
@@ -966,7 +971,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
             warned += [f"{model.spec.name}: {w}" for w in fr.warnings]
         settings = model.run_settings()
         ode = reduce(assemble(net))
-        method = auto_method(ode) if settings["method"] == "auto" else settings["method"]
+        method = settings["method"]
+        if method == "auto":
+            method = auto_method(ode, float(data.t[-1]), settings.get("rtol", 1e-9))
         res = simulate(
             ode,
             float(data.t[-1]),
@@ -1077,6 +1084,66 @@ def add_fit_options(p: argparse.ArgumentParser) -> None:
         type=float,
         help=f"absolute tolerance of the fit's simulations, m and m/s (default {FIT_ATOL:g})",
     )
+
+
+# -- sweep ---------------------------------------------------------------------------------------
+SWEEP_HELP = """Run many variants of a model and write one CSV row of key figures per variant.
+
+--vary NAME=START:STOP:N varies a parameter (as the model's parameters section spells it) or a
+key path (elements.spring.k, nodes.car.mass, nodes.car.v0) over N evenly spaced values from
+START to STOP, in SI or with units (k=100 kN/m:300 kN/m:5); several --vary give the full grid.
+With --sample N the variants are N random draws (--vary NAME=START:STOP): --dist uniform on
+[START, STOP] (the default) or normal with mean (START+STOP)/2 and sd (STOP-START)/4, from
+--seed S (default 0).
+
+Columns: each varied name (SI), then for each mass NODE: NODE.max_crush [m] (the largest),
+NODE.t_max_crush [s], NODE.rebound_velocity [m/s], NODE.t_separation [s], NODE.peak_decel
+[m/s^2] (-min a over the output samples); energy_balance_error; error (the message of a variant
+that failed, else empty). A quantity a run does not have (no separation) is an empty cell.
+"""
+
+
+def _check_not_model(out: str, model: str) -> None:
+    """Refuse, even with --force, an --out that is the model file or a file it reads."""
+    from netsim import spec
+    from netsim.sweeps import input_files
+
+    try:
+        files = input_files(spec.load(model))
+    except NetsimError:  # the model's own error is reported when it is loaded
+        files = [model]
+    for f in files:
+        try:
+            same = os.path.samefile(out, f)
+        except OSError:  # one of them does not exist (yet): they cannot be the same file
+            same = False
+        if same:
+            what = "the model file itself" if f == files[0] else f"a file the model reads ({f})"
+            raise NetsimError(f"--out '{out}' is {what}: choose another name")
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from netsim import spec
+    from netsim.sweeps import sweep
+
+    _check_not_model(args.out, args.model)
+    _check_output(args.out, args.force, (".csv",), "--out")
+    model = spec.load(args.model)
+    result = sweep(
+        model,
+        args.vary,
+        sample=args.sample,
+        dist=args.dist,
+        seed=args.seed,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=sys.stderr.isatty(),
+    )
+    _write_atomic(args.out, result.to_csv)
+    failed = sum(1 for e in result.column("error") if e)
+    note = f", {failed} failed (see column error)" if failed else ""
+    print(f"wrote {args.out} ({len(result)} variants{note})")
+    return 0
 
 
 # -- entry point ----------------------------------------------------------------------------------
@@ -1235,6 +1302,35 @@ def build_parser() -> argparse.ArgumentParser:
     co.add_argument("--json", action="store_true")
     co.add_argument("--force", action="store_true")
     co.set_defaults(func=cmd_compare)
+
+    sw = sub.add_parser(
+        "sweep",
+        help="run many variants of a model (a grid or random draws), one CSV row each",
+        description=SWEEP_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sw.add_argument("model")
+    sw.add_argument(
+        "--vary",
+        action="append",
+        required=True,
+        metavar="NAME=START:STOP:N",
+        help="a parameter or key path and its range; repeat it for a grid",
+    )
+    sw.add_argument("--sample", metavar="N", help="N random draws instead of the grid")
+    sw.add_argument("--dist", choices=["uniform", "normal"], help="of the draws (default uniform)")
+    sw.add_argument("--seed", type=int, metavar="S", help="of the draws (default 0)")
+    sw.add_argument(
+        "--workers", metavar="N", help="local processes (default: the cores; 1: in this process)"
+    )
+    sw.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on a Dask distributed cluster (pip install 'netsim[dask]')",
+    )
+    sw.add_argument("--out", required=True, help="the sweep's CSV")
+    sw.add_argument("--force", action="store_true", help="overwrite an existing --out")
+    sw.set_defaults(func=cmd_sweep)
 
     pl = sub.add_parser("plot", help="plot columns of a results CSV")
     pl.add_argument("results")

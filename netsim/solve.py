@@ -1,17 +1,11 @@
 """Integration of a reduced network, event location, and the checks a result must pass.
 
 Defaults (documented in the README): ``method="auto"``, ``rtol=1e-9``, ``atol=1e-12`` (on
-positions [m], velocities [m/s] and energies [J] alike).  ``auto`` picks
-
-* ``exact`` for a linear time-invariant network of up to ``AUTO_EXACT_LIMIT`` motion states
-  (every model of the paper): the exact flow of :mod:`netsim.linear`, exact to round-off
-  whatever the stiffness;
-* ``LSODA`` through ``solve_ivp`` for any other network of up to ``AUTO_DENSE_LIMIT`` states: it
-  switches by itself between a non-stiff Adams method and a stiff BDF method (given the
-  analytic Jacobian), so stiff nonlinear networks need no choice either; ``RK45`` when elements
-  have internal states (non-smooth laws such as yield, where LSODA can stall);
-* ``BDF`` through ``solve_ivp`` with the analytic *sparse* Jacobian for larger networks
-  (LSODA takes only dense Jacobians).
+positions [m], velocities [m/s] and energies [J] alike).  ``auto`` picks the exact flow of
+:mod:`netsim.linear` for linear networks of up to ``AUTO_EXACT_LIMIT`` motion states (every
+model of the paper), time-invariant or driven by inputs that are polynomials in t between
+breakpoints (tables, ramps, measured pulses; not half-sines), exact to round-off whatever the
+stiffness; otherwise a time-stepper by stiffness (:func:`choose_method`).
 
 Any ``solve_ivp`` method name, or ``"exact"``, may be given instead.  Whatever the method, a
 result that is not finite, or whose energy balance error exceeds ``EXACT_ENERGY_TOL`` (exact;
@@ -52,8 +46,9 @@ from netsim.linear import (
     NODES,
     ExactFlow,
     TooManySteps,
+    exact_problem,
+    exact_system,
     is_lti,
-    linear_system,
 )
 from netsim.network import Network
 from netsim.reduce import ReducedODE, reduce
@@ -68,6 +63,10 @@ STEPPER_ENERGY_FACTOR = 100.0
 DIVERGED = 1e30  # no lumped crash model moves 1e30 m: past this the run has blown up
 METHODS = ("auto", "exact", "LSODA", "BDF", "Radau", "RK45", "RK23", "DOP853")
 SUBSAMPLES = 4  # event samples per time step of a solve_ivp run
+# round-off of an event function evaluated from a time-stepper's dense output, relative to the
+# largest value it takes over the run: below it, the function's sign is noise
+ROUND_OFF = 1e-13
+SAMPLE_VALUES = 4_000_000  # numbers sampled at once to locate a time-stepper's events
 LOOSE_ENERGY = 1e-4  # an accepted result whose balance is worse than this gets a warning
 MAX_RHS_CALLS = 5_000_000  # right-hand sides of one run: beyond, the solver has stalled
 
@@ -171,7 +170,8 @@ def simulate(
     if dt is not None and not (np.isfinite(dt) and dt > 0):
         raise NetsimError(f"dt must be a positive time, got {dt:g} s")
     ode = model if isinstance(model, ReducedODE) else reduce(assemble(model))
-    exact_rows = MIN_STEPS + 1 if method in ("auto", "exact") and is_lti(ode) else None
+    exact_ok = exact_problem(ode) is None
+    exact_rows = MIN_STEPS + 1 if method in ("auto", "exact") and exact_ok else None
     size = sizes.estimate_output(ode, t_end, dt, t_eval, solver_rows=exact_rows)
     if size.known:  # a time-stepper's own steps are not known before it runs
         sizes.check_output(size, max_rows)
@@ -188,14 +188,11 @@ def simulate(
     for label, tol in (("rtol", rtol), ("atol", atol)):
         if isinstance(tol, bool) or not (np.isfinite(tol) and tol > 0):
             raise NetsimError(f"{label} must be a positive number, got {tol}")
-    chosen = _auto_method(ode) if method == "auto" else method
+    chosen, why = choose_method(ode, t_end, rtol) if method == "auto" else (method, "")
     if ode.dae.modal_groups and method == "auto":
-        chosen = "auto"  # chosen segment by segment, for the modes of each
-    if chosen == "exact" and not is_lti(ode):
-        raise NetsimError(
-            "method 'exact' needs a linear, time-invariant network (no nonlinear elements, "
-            "internal states or time-varying sources); use a solve_ivp method such as LSODA"
-        )
+        chosen, why = "auto", ""  # chosen segment by segment, for the modes of each
+    if chosen == "exact" and not exact_ok:
+        raise NetsimError(exact_problem(ode))
     unaccounted = sorted({g.type_name for g in dae.groups if not g.energy_accounted()})
     attempts = [(chosen, rtol, atol)]
     if method == "auto":
@@ -228,6 +225,8 @@ def simulate(
             "warnings": caught,
             "energy_checked": not unaccounted,
         }
+        if why and not attempt:
+            info["method_reason"] = why
         if len(segments) > 1:
             info["n_segments"] = len(segments)
         if attempt:
@@ -359,13 +358,10 @@ def _run_segments(ode, t_end, t_out, method, rtol, atol, builtin, events, progre
                     record = transitions if segments else []
                     ode = _switch(ode, cache, fired, t0, x, v, z, E, record)
                     continue
-            m = _auto_method(ode) if method == "auto" else method
-            if m == "exact" and not is_lti(ode):
-                raise NetsimError(
-                    "method 'exact' needs a linear, time-invariant network (no nonlinear "
-                    "elements, internal states or time-varying sources); use a solve_ivp method "
-                    "such as LSODA"
-                )
+            m = _auto_method(ode, t_end - t0, rtol) if method == "auto" else method
+            problem = exact_problem(ode) if m == "exact" else None
+            if problem:
+                raise NetsimError(problem)
             if m not in used:
                 used.append(m)
             if m == "exact":
@@ -504,11 +500,12 @@ def _fire_at_start(ode: ReducedODE, t0: float, t_end: float):
 
 # -- the exact path ---------------------------------------------------------------------------
 def _run_exact(ode, t0, t_end, t_out, builtin, events) -> _Run:
-    """One segment from ``t0`` on the exact flow of its (LTI) modes, to ``t_end`` or to the
-    first guard crossing, located on each step's interpolant (see :mod:`netsim.linear`)."""
-    ls = linear_system(ode)
+    """One segment from ``t0`` on the exact flow of its (linear) modes, to ``t_end`` or to the
+    first guard crossing, located on each step's interpolant (see :mod:`netsim.linear`); with
+    inputs that are polynomials in t, piece by piece between their breakpoints."""
+    ls = exact_system(ode, t0, t_end)
     lay = ode.layout
-    w0 = np.concatenate([ode.y0[lay.motion], [1.0]])
+    w0 = ls.initial(ode.y0[lay.motion])
     E0 = ode.y0[lay.energies]
     outputs = np.linspace(0.0, t_end, MIN_STEPS + 1) if t_out is None else t_out
     horizon = t_end - t0
@@ -516,8 +513,7 @@ def _run_exact(ode, t0, t_end, t_out, builtin, events) -> _Run:
     guards = _guards(ode)
     while True:
         try:
-            flow = ExactFlow(
-                ls,
+            flow = ls.flow(
                 w0,
                 horizon,
                 np.clip(local, 0.0, horizon),
@@ -601,7 +597,7 @@ def _exact_outputs(ode, ls, flow: ExactFlow, outputs, run_end, E0, stopped: bool
     if not stopped and run_end < outputs[-1] and (len(t) == 0 or t[-1] < run_end):
         t = np.append(t, run_end)
     W, E = flow.at(t)
-    x, v, a = ls.Cx @ W, ls.Cv @ W, ls.Ca @ W
+    x, v, a = ls.motion(t, W)
     return t, _y_of(ode, W, E, E0), (x, v, a, np.zeros((0, len(t))))
 
 
@@ -1017,12 +1013,36 @@ class _EventTable:
             val[reb] = Y[self._vrow[p[reb]], columns[reb]]
         return g, val
 
+    def _grid_from_states(self, Y: np.ndarray, rows: np.ndarray):
+        """(function, value) of events ``rows`` (all read from the states) at every column of
+        Y, each (rows, k)."""
+        k = Y.shape[1]
+
+        def pick(row_of: np.ndarray, nodes: np.ndarray, rest: np.ndarray) -> np.ndarray:
+            r = row_of[nodes]
+            out = np.repeat(rest[:, None], k, axis=1)
+            out[r >= 0] = Y[r[r >= 0]]
+            return out
+
+        p, q = self.p[rows], self.q[rows]
+        zero = np.zeros(len(rows))
+        g = pick(self._vrow, p, zero) - pick(self._vrow, q, zero)
+        val = pick(self._xrow, p, self._x_still[p]) - pick(self._xrow, q, self._x_still[q])
+        reb = np.flatnonzero(self.rebound[rows])
+        if len(reb):  # a = J s + b at the nodes' velocity rows
+            vr = self._vrow[p[reb]]
+            g[reb] = self._J[vr] @ Y[: self.ode.n_motion] + self._b[vr, None]
+            val[reb] = Y[vr]
+        return g, val
+
     def values(self, t, Y, rows=None, columns=None, direct=True):
         """(function, value) of events ``rows`` (default all) at the states Y, each (rows, k);
         with ``columns``, event ``rows[j]`` only at column ``columns[j]`` (each (len,)), read
         from the states where they hold it (``direct``)."""
         ode = self.ode
         rows = np.arange(len(self.p)) if rows is None else rows
+        if columns is None and direct and self._direct(rows).all():
+            return self._grid_from_states(Y, rows)
         if columns is not None and direct:
             # crushes of state nodes straight from Y; the rest from the network at their
             # instants only (a root search evaluates each bracket at its own instant)
@@ -1058,26 +1078,65 @@ class _EventTable:
 
 def _locate_builtin_ivp(ode, run: _Run, builtin, sol, dense, run_end) -> None:
     """Crush peaks and rebounds of a time-stepper's run: sampled at its steps and
-    ``SUBSAMPLES - 1`` points inside each, refined on its dense output for all at once."""
+    ``SUBSAMPLES - 1`` points inside each, refined on its dense output for all at once.
+
+    The samples are taken in blocks of instants, so that neither the states nor the events'
+    values at once exceed ``SAMPLE_VALUES`` numbers (a 10,000-mass chain would need a GB); when
+    more than one block is needed they are taken twice, first for each event's scale (its
+    noise floor, as :func:`netsim.events.brackets` sets it), then for its sign changes."""
     table = _EventTable(ode, builtin)
     frac = np.arange(SUBSAMPLES) / SUBSAMPLES
     ts = (sol.t[:-1, None] + frac[None, :] * np.diff(sol.t)[:, None]).ravel()
     ts = np.append(ts, sol.t[-1])
-    Ys = dense(ts)
-    Ys[:, ::SUBSAMPLES] = sol.y
-    # events in chunks, so that their samples stay within a few tens of MB
-    chunk = max(1, 4_000_000 // len(ts))
-    found = []  # (event, lo, hi, g_lo, g_hi)
-    first, last = np.empty(len(builtin)), np.empty(len(builtin))
-    for lo in range(0, len(builtin), chunk):
-        rows = np.arange(lo, min(lo + chunk, len(builtin)))
-        G, VAL = table.values(ts, Ys, rows)
-        first[rows], last[rows] = VAL[:, 0], VAL[:, -1]
-        for r, k in enumerate(rows):
-            i, j = brackets(G[r], builtin[k].direction)
-            found += [(k, ts[a], ts[b], G[r, a], G[r, b]) for a, b in zip(i, j)]
+    n_ev = len(builtin)
+    width = max(2, SAMPLE_VALUES // max(len(ode.y0), n_ev, 1))
+    blocks = [slice(lo, min(lo + width, len(ts))) for lo in range(0, len(ts), width)]
+
+    def sampled(block: slice) -> tuple[np.ndarray, np.ndarray]:
+        Ys = dense(ts[block])
+        steps = np.arange(block.start, block.stop)
+        on = steps % SUBSAMPLES == 0  # the steps' own ends: the solver's values, not the dense's
+        Ys[:, on] = sol.y[:, steps[on] // SUBSAMPLES]
+        return table.values(ts[block], Ys)
+
+    cached = sampled(blocks[0]) if len(blocks) == 1 else None
+    scale = np.zeros(n_ev)
+    first, last = np.empty(n_ev), np.empty(n_ev)
+    for n, block in enumerate(blocks):
+        G, VAL = cached if cached is not None else sampled(block)
+        scale = np.maximum(scale, np.max(np.abs(G), axis=1, initial=0.0))
+        if n == 0:
+            first = VAL[:, 0].copy()
+        last = VAL[:, -1].copy()
+    floor = NOISE * np.maximum(scale, 1e-300)
+    direction = np.array([np.sign(e.direction) for e in builtin], dtype=float)
+    found: list[tuple] = []
+    # the last significant sample of each event before the present block: (index, value)
+    prev_i, prev_g = np.full(n_ev, -1), np.zeros(n_ev)
+    for block in blocks:
+        G = cached[0] if cached is not None else sampled(block)[0]
+        sig = np.abs(G) > floor[:, None]
+        cols = np.arange(block.start, block.stop)
+        idx = np.where(sig, cols[None, :], -1)
+        # the index of the last significant sample up to each one, carried over from before
+        idx = np.maximum.accumulate(np.hstack([prev_i[:, None], idx]), axis=1)
+        before = idx[:, :-1]  # the last significant sample before each sample of the block
+        k, j = np.nonzero(sig & (before >= 0))
+        i = before[k, j]
+        g_i = np.where(i >= block.start, G[k, np.maximum(i - block.start, 0)], prev_g[k])
+        g_j = G[k, j]
+        change = np.sign(g_j) != np.sign(g_i)
+        change &= (direction[k] == 0) | (np.sign(g_j) == direction[k])
+        k, i, j, g_i, g_j = k[change], i[change], j[change], g_i[change], g_j[change]
+        found += zip(k, ts[i], ts[cols[j]], g_i, g_j, ROUND_OFF * scale[k])
+        has = idx[:, -1] >= 0
+        last_i = idx[has, -1]
+        prev_g[has] = np.where(
+            last_i >= block.start, G[has, np.maximum(last_i - block.start, 0)], prev_g[has]
+        )
+        prev_i = idx[:, -1]
     if found:
-        ev, a, b, ga, gb = (np.array(col) for col in zip(*found))
+        ev, a, b, ga, gb, noise = (np.array(col) for col in zip(*found))
         cols = np.arange(len(ev))
         roots = illinois(
             lambda tt, k: table.values(tt, dense(tt), ev[k], cols[: len(k)])[0],
@@ -1086,6 +1145,7 @@ def _locate_builtin_ivp(ode, run: _Run, builtin, sol, dense, run_end) -> None:
             ga,
             gb,
             subset=True,
+            noise=noise,
         )
         values = table.values(roots, dense(roots), ev, cols)[1]
     else:
@@ -1129,14 +1189,66 @@ def _bare(ode: ReducedODE, ev: Event, t0: float = 0.0) -> Callable[[float, np.nd
     return lambda t, y: ev.function(t + t0, Snapshot(ode, t + t0, y))
 
 
-def _auto_method(ode: ReducedODE) -> str:
-    if is_lti(ode) and ode.n_motion <= AUTO_EXACT_LIMIT:
-        return "exact"
-    if len(ode.y0) > AUTO_DENSE_LIMIT:
-        return "BDF"
-    # internal states (the elasto-plastic yield switch) are non-smooth: LSODA can stall at the
-    # switch for good (about one (k, F_y) pair in five), an explicit Runge-Kutta method steps it
-    return "RK45" if ode.nz else "LSODA"
+def _auto_method(ode: ReducedODE, t_end: float = 1.0, rtol: float = 1e-9) -> str:
+    return choose_method(ode, t_end, rtol)[0]
+
+
+def choose_method(ode: ReducedODE, t_end: float, rtol: float) -> tuple[str, str]:
+    """(method, why) that ``auto`` uses for ``ode`` over a run of ``t_end`` [s] at ``rtol``.
+
+    The exact flow for a linear network of up to ``AUTO_EXACT_LIMIT`` motion states whose
+    inputs are polynomials between breakpoints (:func:`netsim.linear.exact_problem`); RK45 when
+    elements have internal states (non-smooth laws such as yield, where LSODA can stall at the
+    switch); LSODA for other networks of up to ``AUTO_EXACT_LIMIT`` states (it
+    switches between Adams and BDF itself, and its dense Jacobian is cheap there).  Above that,
+    by stiffness, not size: the eigenvalue of largest modulus of the Jacobian at the start
+    (:func:`fastest_mode`) limits an explicit method's step to about 3 / |lambda| for
+    stability.  Where that mode is a decay (|Re| > |Im|) much faster than the run
+    (|lambda| t_end > ``STIFF_SPAN``), following it explicitly would cost steps that accuracy
+    does not need: BDF with the sparse Jacobian.  Otherwise an explicit Runge-Kutta method
+    (DOP853 at rtol below 1e-7, RK45 above), which then takes no more steps than accuracy needs.
+    """
+    if ode.n_motion <= AUTO_EXACT_LIMIT and exact_problem(ode) is None:
+        return "exact", "linear: the exact flow"
+    if ode.nz:
+        return "RK45", "elements with internal states (non-smooth laws)"
+    if len(ode.y0) <= AUTO_EXACT_LIMIT:
+        return "LSODA", "small: LSODA switches between stiff and non-stiff itself"
+    lam = fastest_mode(ode)
+    span = abs(lam) * t_end
+    if abs(lam.real) > abs(lam.imag) and span > STIFF_SPAN:
+        why = f"stiff: a decay of {-lam.real:.3g} 1/s, {span:.3g} times the run"
+        return "BDF", why
+    explicit = "DOP853" if rtol < 1e-7 else "RK45"
+    return explicit, f"not stiff: fastest mode {_complex_text(lam)} 1/s"
+
+
+#: |lambda| t_end above which a fast decaying mode makes a network stiff (``choose_method``)
+STIFF_SPAN = 100.0
+
+
+def fastest_mode(ode: ReducedODE) -> complex:
+    """The eigenvalue [1/s] of largest modulus of the motion Jacobian at the start: dense for up
+    to ``AUTO_DENSE_LIMIT`` states, else ARPACK on the sparse Jacobian (milliseconds); when
+    ARPACK does not converge, the Gershgorin bound, taken as a decay (the safe side: BDF)."""
+    import scipy.sparse.linalg as spla
+
+    n = ode.n_motion
+    J = ode.jac(0.0, ode.y0)[:n, :n].tocsr()
+    if n <= AUTO_DENSE_LIMIT:
+        lam = np.linalg.eigvals(J.toarray())
+        return complex(lam[np.argmax(np.abs(lam))])
+    try:
+        lam = spla.eigs(J, k=1, which="LM", tol=1e-3, maxiter=50 * n, return_eigenvectors=False)
+        return complex(lam[0])
+    except (spla.ArpackNoConvergence, spla.ArpackError):
+        return -complex(float(abs(J).sum(axis=1).max()))
+
+
+def _complex_text(lam: complex) -> str:
+    if lam.imag == 0:
+        return f"{lam.real:.3g}"
+    return f"{lam.real:.3g}{'+' if lam.imag > 0 else '-'}{abs(lam.imag):.3g}i"
 
 
 def _wrap(ode: ReducedODE, ev: Event):

@@ -57,10 +57,12 @@ import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.interpolate import PchipInterpolator, PPoly
+
+if TYPE_CHECKING:
+    from scipy.interpolate import PPoly
 
 from netsim.curves import read_columns, resolve
 from netsim.errors import KeyPathError, NetsimError
@@ -171,6 +173,19 @@ class TimeFunction:
             out = np.where(t == self.closed_end[0], self.closed_end[1], out)
         return out
 
+    def least(self) -> float:
+        """The least value of ``f`` over all t [unit]: exact on polynomial pieces (their ends and
+        the roots of their slope); with waves (half-sines), also sampled 200 times a period."""
+        p = self.poly
+        t = np.concatenate([p.x[np.isfinite(p.x)], self.breakpoints])
+        slope_roots = p.derivative().roots(extrapolate=False)
+        t = np.concatenate([t, slope_roots[np.isfinite(slope_roots)]])
+        for w in self.waves:
+            n = max(2, int(200 * (w.e - w.s) * w.w / (2 * np.pi)) + 2)
+            t = np.concatenate([t, np.linspace(w.s, w.e, n, endpoint=False)])
+        t = np.concatenate([t, np.nextafter(t, -np.inf), np.nextafter(t, np.inf)])
+        return float(np.min(self(t), initial=np.inf))
+
     def __repr__(self) -> str:
         what = (self.mapping or {}).get("shape") or next(
             (k for k in FORMS if k in (self.mapping or {})), "derived"
@@ -195,7 +210,7 @@ class TimeFunction:
             c[-1, starts >= w.e] += w.integral
             waves.append(Wave(w.s, w.e, -w.b / w.w, w.a / w.w, w.w))
         out = TimeFunction(
-            PPoly(c, poly.x),
+            type(poly)(c, poly.x),
             waves,
             unit=unit or _times(self.unit, "s"),
             breakpoints=self.breakpoints,
@@ -290,12 +305,16 @@ def _piecewise(knots: Sequence[float], c: np.ndarray, before: float, after: floa
     full = np.zeros((c.shape[0], c.shape[1] + 2))
     full[:, 1:-1] = c
     full[-1, 0], full[-1, -1] = before, after
+    from scipy.interpolate import PPoly  # imported on first use: it costs a cold start 0.3 s
+
     return PPoly(full, np.concatenate([[x[0] - PAD], x, [x[-1] + PAD]]))
 
 
 def _table_poly(t: np.ndarray, v: np.ndarray, interpolation: str, after: str) -> PPoly:
     last = float(v[-1]) if after == "hold" else 0.0
     if interpolation == "pchip":
+        from scipy.interpolate import PchipInterpolator
+
         p = PchipInterpolator(t, v)
         return _piecewise(p.x, p.c, float(v[0]), last)
     slopes = np.diff(v) / np.diff(t)
@@ -805,6 +824,33 @@ def _bare_number(item: Any) -> bool:
 
 
 # -- helpers ----------------------------------------------------------------------------------
+def polynomial_degree(fn: Any) -> int | None:
+    """The degree in t of ``fn`` between its breakpoints when it is a polynomial there: a
+    :class:`TimeFunction` without waves (tables, files, pulses, ``triangle``, ``square``,
+    ``step``, ``ramp``; 3 for a pchip table), a numpy ``Polynomial``, 0 for a number; None
+    otherwise (a half-sine or haversine, a plain callable, whose form is not known)."""
+    if isinstance(fn, int | float) and not isinstance(fn, bool):
+        return 0
+    if isinstance(fn, np.polynomial.Polynomial):
+        return int(fn.degree())
+    if isinstance(fn, TimeFunction) and not fn.waves:
+        used = np.flatnonzero(np.any(fn.poly.c != 0.0, axis=1))
+        return int(fn.poly.c.shape[0] - 1 - used[0]) if len(used) else 0
+    return None
+
+
+def describe(fn: Any) -> str:
+    """What ``fn`` is, as a model file names it: its shape (``half-sine``) or form (``table``,
+    ``file``, ``pulse``), else ``constant``, ``time function`` (a derived one) or ``Python
+    callable``."""
+    if isinstance(fn, TimeFunction):
+        mapping = fn.mapping or {}
+        return mapping.get("shape") or next((k for k in FORMS if k in mapping), "time function")
+    if isinstance(fn, np.polynomial.Polynomial) or not callable(fn):
+        return "constant"
+    return "Python callable"
+
+
 def same_dimension(a: str, b: str) -> bool:
     """Whether SI unit texts ``a`` and ``b`` measure the same quantity ("" is dimensionless)."""
     if not a or not b:

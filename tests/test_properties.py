@@ -8,6 +8,7 @@ scipy.linalg.expm at each requested instant), or against a second integration me
 import os
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from random_networks import reference, specs
@@ -66,26 +67,26 @@ def test_exact_and_lsoda_agree_at_every_requested_instant(spec, request):
 @settings(max_examples=30, **PROFILE)
 @given(spec=specs(max_masses=4), t_end=st.floats(0.02, 1.0))
 def test_largest_crush_is_the_maximum_of_a_dense_sample(spec, t_end):
-    """Every node's reported maximum crush equals the maximum of a dense sample of the exact
-    solution (the test's own expm), to within the sample spacing times the largest speed."""
+    """Every node's reported maximum crush is at least the maximum of a dense sample of the
+    exact solution (the test's own expm; the sample also resolves transients far shorter than
+    the run, on a geometric grid from 1e-9 t_end), and it is the solution's value at the
+    reported time: nothing larger was missed, nothing was invented."""
     net = spec.network()
     names = spec.names()
     try:
         res = netsim.simulate(net, t_end, max_crush_of=names)
     except netsim.NetsimError:
         assume(False)
-    times = np.linspace(0.0, t_end, 4001)
-    ref = reference(spec, times)
+    times = np.union1d(np.linspace(0.0, t_end, 4001), np.geomspace(1e-9 * t_end, t_end, 2000))
+    at = np.array([res.max_crush(name)[1] for name in names])
+    ref = reference(spec, np.concatenate([times, at]))
     assume(ref is not None)
-    X = ref[0]
-    spacing = times[1]
+    X, X_at = ref[0][:, : len(times)], ref[0][:, len(times) :]
     for i, name in enumerate(names):
         C, t_c = res.max_crush(name)
-        sampled = np.max(X[i])
-        speed = np.max(np.abs(np.diff(X[i]))) / spacing
         scale = max(np.max(np.abs(X[i])), 1e-12)
-        assert C >= sampled - 1e-9 * scale, name  # nothing larger was missed
-        assert C <= sampled + speed * spacing + 1e-9 * scale, name  # and nothing invented
+        assert C >= np.max(X[i]) - 1e-9 * scale, name  # nothing larger was missed
+        assert C == pytest.approx(X_at[i, i], abs=1e-9 * scale), name  # the value there
         assert 0.0 <= t_c <= t_end
 
 
@@ -116,3 +117,38 @@ def test_default_path_is_right_or_says_why(spec, t_end, n_out):
         assert np.all(np.isfinite(res[f"{name}.x"]))
         assert np.max(np.abs(res[f"{name}.x"] - X[i])) <= 1e-6 * scale, name
     assert np.max(np.abs(res.energy["dissipated"] - dissipated)) <= 1e-6 * e0 + 1e-300
+
+
+@settings(max_examples=12, **PROFILE)
+@given(
+    spec=specs(
+        mass=(1.0, 2000.0), spring=(1e3, 1e6), damper=(1.0, 1e4), max_masses=20, max_zero=10
+    ),
+    t_end=st.floats(0.01, 0.3),
+    n_out=st.integers(2, 40),
+)
+def test_networks_of_up_to_30_nodes(spec, t_end, n_out):
+    """Random linear networks of up to 30 nodes (20 masses, 10 zero-mass nodes, cycles and
+    parallel elements): the exact path and a time-stepper agree with the independent reference
+    at every requested instant and their energy balances close; a network netsim refuses is
+    one whose zero-mass balances the reference also finds singular, and the refusal names
+    nodes."""
+    net = spec.network()
+    times = np.sort(
+        np.concatenate([[0.0, t_end], np.random.default_rng(n_out).uniform(0, t_end, n_out)])
+    )
+    ref = reference(spec, times)
+    try:
+        ex = netsim.simulate(net, t_end, t_eval=times, method="exact")
+    except netsim.ReductionError as exc:
+        assert exc.nodes, str(exc)
+        assert ref is None, f"refused a network the reference solves: {exc}"
+        return
+    assert ref is not None, "netsim solved a network whose balances are singular"
+    st_ = netsim.simulate(net, t_end, t_eval=times, method="BDF", rtol=1e-10, atol=1e-13)
+    X = ref[0]
+    scale = max(np.max(np.abs(X)), 1e-300)
+    for i, name in enumerate(spec.names()):
+        assert np.max(np.abs(ex[f"{name}.x"] - X[i])) <= 1e-9 * scale, name
+        assert np.max(np.abs(st_[f"{name}.x"] - X[i])) <= 1e-6 * scale, name
+    assert ex.energy_balance_error < 1e-9 and st_.energy_balance_error < 1e-6
