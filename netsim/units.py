@@ -20,8 +20,10 @@ Common units (SI and its prefixes of m, g, s, N, J, W, Pa, Hz; h, min), joined b
 or spaces with small powers, are read by a table (``_SIMPLE``) and never reach pint; the rest,
 and every unit of a wrong dimension (for pint's words in the message), goes to pint: only the
 unit text (``parse_units``).  Conversion factors are cached, so a fit that reads the same
-units thousands of times parses each once.  The pint registry is built on first use (its
-parsed definitions cached on disk), so a model in common units never pays for it.
+units thousands of times parses each once; so are the grammar's verdict on a unit text and
+the SI value of a quantity string, so a model of 100,000 elements that writes ``1 kg`` on every
+node reads it once.  The pint registry is built on first use (its parsed definitions cached
+on disk), so a model in common units never pays for it.
 """
 
 from __future__ import annotations
@@ -85,6 +87,7 @@ def split_quantity(text: str) -> tuple[float, str]:
     return float(m.group()), unit
 
 
+@functools.lru_cache(maxsize=4096)
 def _unit_ok(unit: str) -> bool:
     """True when ``unit`` follows the ``unit`` rule of the grammar (a token state machine)."""
     tokens = []
@@ -268,6 +271,11 @@ def unit_factor(unit: Any, target: str) -> float:
 
 def to_si(value: Any, unit: str) -> float:
     """``value`` (number or quantity string) in the SI unit ``unit`` (``""``: dimensionless)."""
+    kind = type(value)
+    if kind is float or kind is int:  # the common case first (not a bool: its type is bool)
+        return float(value)
+    if kind is str:
+        return _text_to_si(value, unit)
     if isinstance(value, bool):
         raise NetsimError(f"expected a quantity in {unit or 'no unit'}, got {value!r}")
     if isinstance(value, int | float):
@@ -276,6 +284,13 @@ def to_si(value: Any, unit: str) -> float:
         raise NetsimError(
             f"expected a number or a quantity such as '10 {unit}', got {shorten(value)}"
         )
+    return _text_to_si(value, unit)
+
+
+@functools.lru_cache(maxsize=65536)
+def _text_to_si(value: str, unit: str) -> float:
+    """:func:`to_si` of a quantity string (cached: a failure raises again, a success is a
+    float, the same every time)."""
     if len(value) <= MAX_QUANTITY_CHARS:
         try:
             return float(value)  # YAML 1.1 reads "1e5" as a string: a bare number is SI
