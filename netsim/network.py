@@ -130,6 +130,7 @@ class Network:
         motion = None
         if prescribed is not None:
             motion = _motion(name, prescribed, fixed, x0, v0)
+            _check_no_impulse(name, motion, mass)
         self.nodes[name] = Node(name, float(mass), fixed, x0, v0, motion)
         return self
 
@@ -264,6 +265,36 @@ def _motion(name: str, prescribed: Any, fixed: bool, x0, v0):
 def _declared(cls: type[Element]) -> dict[str, Any]:
     """The parameters of an element type by name (a type's declaration never changes)."""
     return {p.name: p for p in cls.parameters}
+
+
+def _check_no_impulse(name: str, motion: Any, mass: float) -> None:
+    """Refuse a driven position that jumps (an infinite velocity), and a driven velocity that
+    jumps on a node with mass (an infinite force on it): no run can take either, and its
+    energy check would fail without saying why.  The jumps are looked for at the motion's
+    breakpoints, between the values just before and at each."""
+    breaks = np.asarray(getattr(motion, "breakpoints", ()), dtype=float)
+    if not len(breaks):
+        return
+    before = motion.at(np.nextafter(breaks, -np.inf))
+    at = motion.at(breaks)
+    for q, what, fix in (
+        (
+            0,
+            "position",
+            "give it as a velocity or an acceleration, which integrate to a continuous position",
+        ),
+        (1, "velocity", "give it as an acceleration, or drive a node without mass"),
+    ):
+        if q == 1 and not mass:
+            continue
+        jump = np.abs(np.asarray(at[q]) - np.asarray(before[q]))
+        scale = max(float(np.max(np.abs(at[q]), initial=0.0)), 1e-300)
+        k = int(np.argmax(jump))
+        if jump[k] > 1e-6 * scale:
+            raise NetsimError(
+                f"node '{name}': its prescribed {what} jumps by {jump[k]:.6g} at t = "
+                f"{breaks[k]:.6g} s, an impulse no run can take; {fix}"
+            )
 
 
 def check_params(name: str, cls: type[Element], given: dict[str, Any]) -> dict[str, Any]:

@@ -90,6 +90,14 @@ def test_prescribed_and_fixed_is_refused():
         ("{fixed: true, prescribed: {velocity: 1 m/s}}", "both fixed and prescribed"),
         ("{v0: 2 m/s, prescribed: {velocity: 1 m/s}}", "starts with v0 = 1 m/s"),
         ("{x0: 1 m, prescribed: {position: 2 m}}", "starts with x0 = 2 m"),
+        (
+            "{prescribed: {position: {shape: step, amplitude: 1 cm, start: 10 ms}}}",
+            "its prescribed position jumps by 0.01 at t = 0.01 s",
+        ),
+        (
+            "{mass: 5 kg, prescribed: {velocity: {shape: step, amplitude: 2 m/s, start: 10 ms}}}",
+            "its prescribed velocity jumps by 2 at t = 0.01 s",
+        ),
         ("{prescribed: {velocity: 1 m/s, position: 1 m}}", "exactly one of position"),
         ("{prescribed: {velocity: 1 kg}}", "prescribed.velocity"),
         (
