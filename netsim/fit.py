@@ -784,7 +784,8 @@ def fit(
         raise FitError(
             f"the data do not determine {', '.join(infinite)} (infinite standard error): at "
             f"the fitted values {what}; start from other values, or leave "
-            f"{'it' if len(infinite) == 1 else 'some'} out of --params"
+            f"{'it' if len(infinite) == 1 else 'some'} out of the fitted parameters "
+            "(netsim fit --params)"
         )
     corr = cov / np.outer(unit, unit)  # s^2 cancels: defined for a perfect fit too
     warnings: list[str] = []
@@ -806,8 +807,8 @@ def fit(
         if stderr[p] > values[p]:
             warnings.append(
                 f"{p} is not identifiable: its standard error {stderr[p]:.3g} exceeds its value "
-                f"{values[p]:.6g}; hold it (leave it out of --params) or fit the acceleration "
-                "too (--target both)"
+                f"{values[p]:.6g}; hold it (leave it out of netsim fit --params) or fit the "
+                "acceleration too (--target both)"
             )
         for q in strong:
             if params.index(q) > j:
