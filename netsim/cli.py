@@ -1009,7 +1009,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
             f"ms, rebound {data.rebound_velocity:.3f} m/s; contact 0-{t_contact * 1e3:.1f} ms"
             + ("" if args.no_fit else ", each model fitted to the crush over it")
             + (f" (as netsim fit wrote them: {', '.join(kept)})" if kept else "")
-            + (f"; node {args.node} (a single-mass model: its mass)" if args.node else "")
+            + (
+                f"; node {args.node} of each model (of a single-mass model, its mass)"
+                if args.node
+                else ""
+            )
             + f"; rated 0-{t_end * 1e3:.1f} ms"
         )
         head = (
