@@ -358,7 +358,7 @@ def _run_segments(ode, t_end, t_out, method, rtol, atol, builtin, events, progre
                     record = transitions if segments else []
                     ode = _switch(ode, cache, fired, t0, x, v, z, E, record)
                     continue
-            m = _auto_method(ode, t_end - t0, rtol) if method == "auto" else method
+            m = choose_method(ode, t_end - t0, rtol)[0] if method == "auto" else method
             problem = exact_problem(ode) if m == "exact" else None
             if problem:
                 raise NetsimError(problem)
@@ -1187,10 +1187,6 @@ def _store_ivp(run: _Run, ev, times, values, t0, v0, run_end, v_end) -> None:
 
 def _bare(ode: ReducedODE, ev: Event, t0: float = 0.0) -> Callable[[float, np.ndarray], float]:
     return lambda t, y: ev.function(t + t0, Snapshot(ode, t + t0, y))
-
-
-def _auto_method(ode: ReducedODE, t_end: float = 1.0, rtol: float = 1e-9) -> str:
-    return choose_method(ode, t_end, rtol)[0]
 
 
 def choose_method(ode: ReducedODE, t_end: float, rtol: float) -> tuple[str, str]:
