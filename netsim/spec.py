@@ -37,6 +37,7 @@ import math
 import os
 import re
 import stat
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -64,6 +65,7 @@ from netsim.errors import KeyPathError, NetsimError, ReductionError
 from netsim.network import Network
 from netsim.solve import METHODS
 from netsim.units import shorten, split_quantity, to_si
+from netsim.yaml_subset import parse_subset
 
 
 def _no_bool(value: Any) -> Any:
@@ -334,12 +336,17 @@ def _read_text(path: Path) -> str:
     return text
 
 
-def parse_yaml(text: str, source: str) -> tuple[Any, dict[tuple, int]]:
+def parse_yaml(text: str, source: str) -> tuple[Any, Mapping[tuple, int]]:
     """Plain data of one YAML document, and key path -> 1-based line of every key and item.
 
     Only mappings with text keys, sequences and plain scalars (text, numbers, booleans, null)
-    are accepted; every refusal is a one-line NetsimError with ``source:line``.
+    are accepted; every refusal is a one-line NetsimError with ``source:line``.  A text of the
+    shape big model files have is read by :mod:`netsim.yaml_subset` (the same values and
+    lines, several times faster); the rest by libyaml's events.
     """
+    subset = parse_subset(text)
+    if subset is not None:
+        return subset
     loader = _Loader(text)
     try:
         with paused_gc():  # millions of containers, no cycles: see netsim.bulk
@@ -559,7 +566,7 @@ class Model:
 
     spec: BaseModel
     source: str = "<model>"
-    lines: dict[tuple, int] | None = None
+    lines: Mapping[tuple, int] | None = None
     overridden: frozenset[tuple] = frozenset()  # key paths given with --set, not in the file
 
     def where(self, *path: Any) -> str:
@@ -977,7 +984,7 @@ def _describe_error(err: dict[str, Any], data: dict[str, Any]) -> tuple[tuple, s
 def from_dict(
     data: Any,
     source: str = "<model>",
-    lines: dict[tuple, int] | None = None,
+    lines: Mapping[tuple, int] | None = None,
     overridden: frozenset[tuple] = frozenset(),
 ) -> Model:
     """Validate a parsed model file; errors name ``source:line key.path`` (``--set key.path``
