@@ -383,6 +383,11 @@ class DAE:
         return total
 
 
+def _types(net: Network) -> set[type[Element]]:
+    """The element types ``net`` uses (a set: what is asked of a type is asked once)."""
+    return {el.type for el in net.elements.values()}
+
+
 def _group_elements(net: Network, index: dict[str, int]) -> list[Element]:
     by_type: dict[type[Element], list] = {}
     for el in net.elements.values():
@@ -390,7 +395,7 @@ def _group_elements(net: Network, index: dict[str, int]) -> list[Element]:
     groups = []
     for cls, items in by_type.items():
         names = [e.name for e in items]
-        nodes = np.array([[index[n] for n in e.nodes] for e in items], dtype=np.int64)
+        nodes = np.array([index[n] for e in items for n in e.nodes], dtype=np.int64)
         params = {}
         for p in cls.parameters:
             values = [e.params[p.name] for e in items]
@@ -457,7 +462,13 @@ def _check_joints(net: Network, contracted) -> None:
     element with internal states on a node that may follow another (see ``_contract``)."""
     from netsim.structure import quoted  # here: netsim.structure imports this module
 
-    joiners = [el for el in net.elements.values() if el.type.joins(el.params)]
+    # a type that does not override Element.joins never joins: asked once, not per element
+    may_join = {t for t in _types(net) if t.joins.__func__ is not Element.joins.__func__}
+    if not may_join:
+        return
+    joiners = [
+        el for el in net.elements.values() if el.type in may_join and el.type.joins(el.params)
+    ]
     if not joiners:
         return
     names = list(net.nodes)
@@ -546,9 +557,9 @@ def _contract(net: Network) -> tuple[Links, np.ndarray, np.ndarray] | None:
     position [m] and velocity [m/s] (a linked group's velocity on all its members)."""
     from netsim.structure import quoted  # here: netsim.structure imports this module
 
-    links = [el for el in net.elements.values() if issubclass(el.type, RigidLink)]
-    if not links:
+    if not any(issubclass(t, RigidLink) for t in _types(net)):
         return None
+    links = [el for el in net.elements.values() if issubclass(el.type, RigidLink)]
     names = list(net.nodes)
     index = {n: i for i, n in enumerate(names)}
     nodes = list(net.nodes.values())

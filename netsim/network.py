@@ -156,6 +156,15 @@ class Network:
         unknown ones are an error.
         """
         cls = element_type(type) if isinstance(type, str) else type
+        self.check_place(name, cls, nodes)
+        self.elements[name] = ElementInstance(
+            name, cls, tuple(nodes), check_params(name, cls, params)
+        )
+        return self
+
+    def check_place(self, name: str, cls: type[Element], nodes: tuple[str, ...]) -> None:
+        """Refuse an element ``name`` of ``cls`` on ``nodes`` that cannot go in: a name taken,
+        the wrong number of nodes, an unknown node, a node joined to itself."""
         if name in self.elements or name in self.nodes:
             raise NetsimError(f"duplicate name '{name}' (node and element names must be unique)")
         if len(nodes) != len(cls.ports):
@@ -173,10 +182,21 @@ class Network:
                 )
         if len(set(nodes)) != len(nodes):
             raise NetsimError(f"element '{name}' connects node '{nodes[0]}' to itself")
-        self.elements[name] = ElementInstance(
-            name, cls, tuple(nodes), check_params(name, cls, params)
-        )
-        return self
+
+    def add_checked(
+        self, name: str, cls: type[Element], nodes: tuple[str, ...], params: dict[str, Any]
+    ) -> None:
+        """Add an element whose place :meth:`check_place` has checked and whose ``params``
+        are :func:`check_params`' SI values for an element of ``cls`` given the same values
+        (a model file's many equal elements are converted and checked once)."""
+        self.elements[name] = ElementInstance(name, cls, nodes, params)
+
+    def add_like(self, name: str, like: Node) -> None:
+        """Add a node ``name`` with the values of node ``like`` (which :meth:`node` checked;
+        not a driven one), under a name not taken yet."""
+        if name in self.nodes or name in self.elements:
+            raise NetsimError(f"duplicate name '{name}' (node and element names must be unique)")
+        self.nodes[name] = Node(name, like.mass, like.fixed, like.x0, like.v0)
 
     def spring(self, name: str, a: str, b: str, k: Quantity, length: Quantity = 0.0) -> Network:
         """Linear spring from ``a`` to ``b``: ``k`` [N/m], free ``length`` [m]."""

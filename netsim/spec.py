@@ -34,10 +34,11 @@ import difflib
 import functools
 import keyword
 import math
+import operator
 import os
 import re
 import stat
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -50,6 +51,8 @@ from pydantic import (
     ConfigDict,
     Field,
     StrictBool,
+    StrictFloat,
+    StrictStr,
     ValidationError,
     WithJsonSchema,
     create_model,
@@ -68,16 +71,21 @@ from netsim.units import shorten, split_quantity, to_si
 from netsim.yaml_subset import parse_subset
 
 
+def _no_bool_message(value: bool) -> str:
+    return f"expected a number, got {str(value).lower()}"
+
+
 def _no_bool(value: Any) -> Any:
     # pydantic would read true as 1.0; a boolean where a number goes is a mistake
     if isinstance(value, bool):
-        raise ValueError(f"expected a number, got {str(value).lower()}")
+        raise ValueError(_no_bool_message(value))
     return value
 
 
+# strict members: a boolean is neither (pydantic's lax float would read true as 1.0), without a
+# Python call per value; _describe_error says "expected a number, got true"
 Quantity = Annotated[
-    float | str,
-    BeforeValidator(_no_bool),
+    StrictFloat | StrictStr,
     Field(description="an SI number, a quantity string such as '35 km/h', or a parameter name"),
 ]
 Tolerance = Annotated[float, Field(gt=0, allow_inf_nan=False), BeforeValidator(_no_bool)]
@@ -677,7 +685,17 @@ class Model:
         spec = self.spec
         net = Network(spec.name, spec.description)
         types = element_types()
+        # nodes and elements given the same values (most of a big model) are converted and
+        # checked once: (values as given) -> the first such node, or check_params' output
+        alike: dict[tuple, Any] = {}
         for name, node in spec.nodes.items():
+            key = None
+            if node.prescribed is None:
+                key = _alike(("node", node.fixed), (node.mass, node.x0, node.v0))
+                first = alike.get(key)
+                if first is not None:
+                    net.add_like(name, first)
+                    continue
             try:
                 mass = (
                     0.0
@@ -694,6 +712,8 @@ class Model:
                     )
                 motion = self._prescribed(name, node) if node.prescribed else None
                 net.node(name, mass=mass, fixed=node.fixed, x0=x0, v0=v0, prescribed=motion)
+                if key is not None:
+                    alike[key] = net.nodes[name]
             except KeyPathError as exc:  # a value that contradicts the node's motion
                 raise NetsimError(exc.message, self.where("nodes", name, *exc.path)) from None
             except NetsimError as exc:
@@ -708,10 +728,16 @@ class Model:
                 "(e.g. car: {mass: 873 kg, v0: 10 m/s}) or a prescribed motion",
                 self.where("nodes"),
             )
-        fields = {t: [_port_field(p) for p in cls.ports] for t, cls in types.items()}
+        ports_of = {t: _getter([_port_field(p) for p in cls.ports]) for t, cls in types.items()}
+        # a curve or a time function is a mapping: such elements are read one by one
+        values_of = {
+            t: _getter([p.name for p in cls.parameters])
+            for t, cls in types.items()
+            if all(p.kind not in ("curve", "function") for p in cls.parameters)
+        }
         for name, el in spec.elements.items():
             cls = types[el.type]
-            ports = [getattr(el, f) for f in fields[el.type]]
+            ports = ports_of[el.type](el)
             for port, node in zip(cls.ports, ports):
                 if node not in spec.nodes:
                     close = difflib.get_close_matches(node, list(spec.nodes), n=1)
@@ -720,6 +746,19 @@ class Model:
                         f"unknown node '{node}' ({hint}known: {', '.join(spec.nodes)})",
                         self.where("elements", name, port),
                     )
+            values = values_of.get(el.type)
+            key = None if values is None else _alike(el.type, values(el))
+            checked = alike.get(key)
+            if checked is not None:
+                # the name is new among the elements and the ports are the type's, on known
+                # nodes (above): a node's name or a node joined to itself is left to refuse
+                if name in net.nodes or len(set(ports)) != len(ports):
+                    try:
+                        net.check_place(name, cls, ports)
+                    except NetsimError as exc:
+                        raise NetsimError(exc.message, self.where("elements", name)) from None
+                net.add_checked(name, cls, ports, dict(checked))
+                continue
             params: dict[str, Any] = {}
             for p in cls.parameters:
                 raw = getattr(el, p.name)
@@ -738,6 +777,8 @@ class Model:
                 net.add(name, cls, *ports, **params)
             except NetsimError as exc:
                 raise NetsimError(exc.message, self.where("elements", name)) from None
+            if key is not None:
+                alike[key] = net.elements[name].params
         try:
             check_links(net)
         except ReductionError as exc:  # a rigid link that cannot be contracted
@@ -920,6 +961,22 @@ class Model:
         return from_dict(data, self.source, self.lines, frozenset(overridden))
 
 
+def _getter(names: list[str]) -> Callable[[Any], tuple]:
+    """A function of a spec instance: the tuple of its attributes ``names``."""
+    if len(names) == 1:
+        (only,) = names
+        return lambda spec: (getattr(spec, only),)
+    return operator.attrgetter(*names) if names else lambda spec: ()
+
+
+def _alike(kind: Any, values: tuple) -> tuple:
+    """The key of nodes or elements of ``kind`` given ``values`` (numbers, text, None): equal
+    for equal values, and -0.0 apart from 0.0 (equal numbers, but not the same value)."""
+    if 0.0 in values:
+        return (kind, values, repr(values))  # repr(-0.0) is '-0.0'
+    return (kind, values)
+
+
 def _describe_error(err: dict[str, Any], data: dict[str, Any]) -> tuple[tuple, str]:
     """Turn one pydantic error into (key path, message with the fix)."""
     loc = list(err["loc"])
@@ -940,6 +997,8 @@ def _describe_error(err: dict[str, Any], data: dict[str, Any]) -> tuple[tuple, s
     path = tuple(loc)
     field = str(loc[-1]) if loc else ""
     got = shorten(err.get("input"))
+    if union_member and isinstance(err.get("input"), bool):
+        return path, _no_bool_message(err["input"])
     if union_member:
         return path, (
             f"expected a number, a quantity such as '10 kg' or a parameter name, got {got}"
@@ -1050,9 +1109,15 @@ def from_dict(
 _NAME = re.compile(r"[^\W\d][\w-]*")
 
 
+_NAMES = re.compile(r"(?:[^\W\d][\w-]*\n)*")  # names one a line: all of them at once
+
+
 def _check_names(model: Model) -> None:
     spec = model.spec
     for section, names in (("nodes", spec.nodes), ("elements", spec.elements)):
+        joined = "\n".join(names) + "\n"
+        if joined.count("\n") == len(names) and _NAMES.fullmatch(joined):
+            continue  # all good (no name holds a line break that would split it in two)
         for name in names:
             if not _NAME.fullmatch(name):
                 raise NetsimError(

@@ -75,6 +75,9 @@ class _Typed(dict):
         super().__init__()
         self._resolver = Resolver()
         self._constructor = SafeConstructor()
+        # the keys inside flow mappings, one object per distinct key (a big file repeats a
+        # few keys a million times: less memory, and pydantic finds its fields by identity)
+        self.names = _Same()
 
     def __missing__(self, text: str) -> Any:
         tag = self._resolver.resolve(yaml.ScalarNode, text, (True, False))
@@ -91,14 +94,26 @@ class _Typed(dict):
 
 
 _ATOMS = {f"tag:yaml.org,2002:{t}" for t in ("int", "float", "bool", "null")}
+_NONE: dict[str, int] = {}
+
+
+class _Same(dict):
+    """Text -> the first equal text seen (a private ``sys.intern``)."""
+
+    def __missing__(self, text: str) -> str:
+        self[text] = text
+        return text
 
 
 class LineMap(Mapping):
     """Key path -> 1-based line of every key and sequence item, as :func:`netsim.spec.parse_yaml`
-    gives it: ``explicit`` lines, and ``rows``: the line of a one-line flow value's key, which
-    is also the line of everything inside that value (found in ``data``)."""
+    gives it: ``explicit`` lines, and ``rows``: (path of a mapping) -> {key whose value is a
+    one-line flow: its line}, which is also the line of everything inside that value (found in
+    ``data``)."""
 
-    def __init__(self, data: Any, explicit: dict[tuple, int], rows: dict[tuple, int]) -> None:
+    def __init__(
+        self, data: Any, explicit: dict[tuple, int], rows: dict[tuple, dict[str, int]]
+    ) -> None:
         self._data, self._explicit, self._rows = data, explicit, rows
 
     def __getitem__(self, path: tuple) -> int:
@@ -106,7 +121,7 @@ class LineMap(Mapping):
         if line is not None:
             return line
         for n in range(len(path), 0, -1):
-            line = self._rows.get(path[:n])
+            line = self._rows.get(path[: n - 1], _NONE).get(path[n - 1])
             if line is not None:
                 if n < len(path) and not _inside(self._value(path[:n]), path[n:]):
                     break
@@ -121,9 +136,10 @@ class LineMap(Mapping):
 
     def __iter__(self) -> Iterator[tuple]:
         yield from self._explicit
-        for path in self._rows:
-            yield path
-            yield from _paths(self._value(path), path)
+        for head, keys in self._rows.items():
+            for key in keys:
+                yield (*head, key)
+                yield from _paths(self._value((*head, key)), (*head, key))
 
     def __len__(self) -> int:
         return sum(1 for _ in self)
@@ -173,7 +189,7 @@ def _parse(text: str) -> tuple[dict[str, Any], LineMap] | None:
     typed = _Typed()
     data: dict[str, Any] = {}
     explicit: dict[tuple, int] = {}
-    rows: dict[tuple, int] = {}
+    rows: dict[tuple, dict[str, int]] = {}
     # the open block mappings, innermost last: (indent, mapping, key path)
     stack: list[tuple[int, dict, tuple]] = [(0, data, ())]
     pending: tuple[dict, str] | None = None  # a "key:" whose value starts on a later line
@@ -223,17 +239,18 @@ def _parse(text: str) -> tuple[dict[str, Any], LineMap] | None:
             mapping[key] = None  # its place in the key order; the value comes later
             continue
         first = value[0]
+        if first in "{[":  # a one-line flow: its line is that of all inside it
+            rows.setdefault(where, {})[key] = number
         if first == "{" and value[-1] == "}":
             inner = value[1:-1]
             pairs = pair_all(inner)
             if ", ".join(map(": ".join, pairs)) == inner:
-                mapping[key] = out = {k: typed[v] for k, v in pairs}
+                mapping[key] = out = {typed.names[k]: typed[v] for k, v in pairs}
                 if len(out) != len(pairs):
                     return None
                 j = _entries(lines, j, indent, mapping, where, rows, typed)
             else:
                 mapping[key] = _flow(value, typed)
-            rows[path] = number
         elif first == "[" and value[-1] == "]":
             inner = value[1:-1]
             items = item_all(inner)
@@ -241,10 +258,8 @@ def _parse(text: str) -> tuple[dict[str, Any], LineMap] | None:
                 mapping[key] = [typed[v] for v in items]
             else:
                 mapping[key] = _flow(value, typed)
-            rows[path] = number
         elif first in "{[":
             mapping[key] = _flow(value, typed)
-            rows[path] = number
         elif first in "'\"":
             q = _QUOTED.fullmatch(value)
             if q is None:
@@ -275,13 +290,15 @@ def _entries(
     indent: int,
     mapping: dict,
     where: tuple,
-    rows: dict[tuple, int],
+    rows: dict[tuple, dict[str, int]],
     typed: _Typed,
 ) -> int:
     """Read the run of canonical one-line flow mappings from ``lines[start]`` on that continue
     ``mapping`` (at ``indent``, key path ``where``): the bulk of a big model file, read in a
     loop of its own.  Returns the index of the first line it did not read."""
     match, pair_all = _entry(indent).fullmatch, _PAIR.findall
+    row = rows.setdefault(where, {})
+    names = typed.names
     for j in range(start, len(lines)):
         line = lines[j]
         m = match(line)
@@ -291,10 +308,10 @@ def _entries(
         pairs = pair_all(inner)
         if key in mapping or ", ".join(map(": ".join, pairs)) != inner:
             return j  # the general loop reads it (and declines a duplicate key)
-        mapping[key] = out = {k: typed[v] for k, v in pairs}
+        mapping[key] = out = {names[k]: typed[v] for k, v in pairs}
         if len(out) != len(pairs):
             raise _Decline
-        rows[(*where, key)] = j + 1
+        row[key] = j + 1
     return len(lines)
 
 
