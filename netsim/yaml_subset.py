@@ -8,8 +8,8 @@ line with regular expressions instead:
 
 - block mappings nested by indentation, keys plain names (``[A-Za-z0-9_][A-Za-z0-9_-]*``), a
   ``key:`` with nothing after it a nested mapping or null, as YAML reads it;
-- values on the key's line: plain scalars, quoted text without escapes (``'...'`` without
-  ``''``, ``"..."`` without ``\\``), and one-line flow mappings and sequences of those, nested;
+- values on the key's line: plain scalars, quoted text without escapes (``'...'``, ``''`` a
+  quote, ``"..."`` without ``\\``), and one-line flow mappings and sequences of those, nested;
 - blank lines, comment lines and comments after a value (a line without quotes);
 - ASCII text, no tabs, ``\\n`` or ``\\r\\n`` line ends.
 
@@ -45,7 +45,7 @@ _FLOW_PLAIN = rf"{_FIRST}(?:[ ]*{_FLOW_CHAR})*+"  # no trailing blank: YAML drop
 _BLOCK_CHAR = r"[!-\"$-9;-~]"  # printable ASCII but '#' and ':'
 _BLOCK_PLAIN = re.compile(rf"{_FIRST}(?:[ ]*{_BLOCK_CHAR})*+")
 _KEY = r"[A-Za-z0-9_][A-Za-z0-9_-]*"
-_QUOTED = re.compile(r"'([^'\n]*)'|\"([^\"\\\n]*)\"")
+_QUOTED = re.compile(r"'((?:[^'\n]|'')*)'|\"([^\"\\\n]*)\"")
 
 _LINE = re.compile(rf"( *)({_KEY}):(?: +(.*))?")
 _BLANK = re.compile(r" *(?:#.*)?")
@@ -56,7 +56,7 @@ _PAIR = re.compile(rf"({_KEY}): ({_FLOW_PLAIN})")
 _ITEM = re.compile(_FLOW_PLAIN)
 # a flow's tokens in any spacing, one at a time
 _TOKEN = re.compile(
-    rf" *(?:([{{}}\[\],])|({_KEY}):(?= )|'([^'\n]*)'|\"([^\"\\\n]*)\"|({_FLOW_PLAIN}))"
+    rf" *(?:([{{}}\[\],])|({_KEY}):(?= )|'((?:[^'\n]|'')*)'|\"([^\"\\\n]*)\"|({_FLOW_PLAIN}))"
 )
 
 MAX_BLOCK_DEPTH = 8  # nested block mappings read here; deeper ones go to the general reader
@@ -264,7 +264,7 @@ def _parse(text: str) -> tuple[dict[str, Any], LineMap] | None:
             q = _QUOTED.fullmatch(value)
             if q is None:
                 return None
-            mapping[key] = q.group(1) if first == "'" else q.group(2)
+            mapping[key] = q.group(1).replace("''", "'") if first == "'" else q.group(2)
             explicit[path] = number
         elif _BLOCK_PLAIN.fullmatch(value):
             mapping[key] = typed[value]
@@ -339,7 +339,7 @@ def _flow_value(tokens: list[tuple], i: int, typed: _Typed, depth: int) -> tuple
     if plain is not None:
         return typed[plain], i + 1
     if single is not None:
-        return single, i + 1
+        return single.replace("''", "'"), i + 1
     if double is not None:
         return double, i + 1
     if punct not in ("{", "[") or depth > MAX_FLOW_DEPTH:
