@@ -1159,11 +1159,24 @@ class ArgumentParser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"netsim: error: {text} (see '{self.prog} --help')\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from netsim import __version__
+class _Version(argparse.Action):
+    """argparse's ``version`` action, the version looked up only when asked for (reading the
+    installed metadata costs a run that does not print it)."""
 
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS):
+        super().__init__(option_strings, dest, nargs=0, default=default,
+                         help="show program's version number and exit")  # fmt: skip
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        from netsim import __version__
+
+        parser._print_message(f"netsim {__version__}\n", sys.stdout)
+        parser.exit()
+
+
+def build_parser() -> argparse.ArgumentParser:
     p = ArgumentParser(prog="netsim", description=__doc__)
-    p.add_argument("--version", action="version", version=f"netsim {__version__}")
+    p.add_argument("--version", action=_Version)
     sub = p.add_subparsers(dest="command", required=True)
 
     s = sub.add_parser("simulate", help="run a model file")

@@ -367,12 +367,23 @@ class Results:
         so a crush still rising at the end reports its value there (``max_crush_at_end``).
         Peaks equal to 1e-9 (an undamped oscillation) count as one, the first.
         """
-        value, time, _ = self._history(target).largest()
+        value, time, _ = self._largest(target)
         return value, time
+
+    def _largest(self, target: str) -> tuple[float, float, bool]:
+        """``CrushHistory.largest`` of ``target``, found once: the summary, the key figures and
+        a sweep's row ask each target for it three times (the maximum, whether it is the end,
+        the rebound after it), a thousand targets in a big model."""
+        history = self._history(target)
+        memo = self.__dict__.setdefault("_largest_memo", {})
+        found = memo.get(target)
+        if found is None or found[0] is not history:  # (a history replaced since: again)
+            found = memo[target] = (history, history.largest())
+        return found[1]
 
     def max_crush_at_end(self, target: str) -> bool:
         """True when the largest crush is the run's last instant (it was still rising)."""
-        return self._history(target).largest()[2]
+        return self._largest(target)[2]
 
     def first_peak(self, target: str) -> tuple[float, float]:
         """(crush [m], time [s]) of the first peak of ``target``'s crush (where its velocity or
@@ -389,7 +400,7 @@ class Results:
         acceleration first rises through zero after the maximum crush (the separation point of
         the paper's section 3: relative acceleration zero, separation velocity at its largest).
         (nan, nan) when the run has no such instant."""
-        _, t_m, at_end = self._history(node).largest()
+        _, t_m, at_end = self._largest(node)
         times, velocities = self.rebounds.get(node, (np.zeros(0), np.zeros(0)))
         later = np.flatnonzero(times > t_m)
         if at_end or len(later) == 0:
@@ -469,8 +480,11 @@ class Results:
         with open(path, "w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(names)
-            for row in zip(*cols):
-                w.writerow([repr(float(v)) for v in row])
+            # what csv.writer writes for rows of repr(float(v)) (no cell needs quotes), a block
+            # of rows at a time rather than a Python call per value
+            for start in range(0, len(self.t), _CSV_BLOCK):
+                block = np.array([c[start : start + _CSV_BLOCK] for c in cols], dtype=float)
+                fh.write("".join(",".join(map(repr, row)) + "\r\n" for row in block.T.tolist()))
 
     def to_json(self, path: str | Path) -> None:
         """Write ``{"t": [...], NAME: [...], "energy": {...}, "events": {...}, "summary":
@@ -484,6 +498,9 @@ class Results:
         out["transitions"] = [tr.as_dict() for tr in self.transitions]
         out["info"] = {k: v for k, v in self.info.items()}
         Path(path).write_text(json.dumps(out))
+
+
+_CSV_BLOCK = 2000  # rows of the output converted at once by Results.to_csv
 
 
 def cumulative_clip(t: np.ndarray, s: np.ndarray, duration: float) -> float | np.ndarray:

@@ -38,7 +38,7 @@ import operator
 import os
 import re
 import stat
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -174,51 +174,60 @@ def _port_field(port: str) -> str:
 
 def element_spec_models() -> dict[str, type[BaseModel]]:
     """One pydantic model per registered element type, generated from its declaration."""
-    return _spec_models(tuple(element_types().items()))
+    return {name: _spec_model(name, cls) for name, cls in element_types().items()}
 
 
 @functools.cache
-def _spec_models(types: tuple) -> dict[str, type[BaseModel]]:
-    # keyed on the registry's content, so a type registered later gets its model too
-    models = {}
-    for name, cls in types:
-        fields: dict[str, Any] = {
-            "type": (Literal[name], Field(description=(cls.__doc__ or "").strip().split("\n")[0]))
-        }
-        for port in cls.ports:
-            fields[_port_field(port)] = (
-                str,
-                Field(alias=port, description=f"node on port '{port}'"),
-            )
-        for p in cls.parameters:
-            default = ... if p.default is None else p.default
-            if p.kind == "curve":
-                form = curves.form_of(p)
-                desc = f"{p.description} [{form.x} {form.unit}, force N]"
-                fields[p.name] = (_table(form), Field(default, description=desc))
-                continue
-            if p.kind == "function":
-                desc = f"{p.description} [{p.unit or '-'}]"
-                fields[p.name] = (Function, Field(default, description=desc))
-                continue
-            desc = f"{p.description} [{p.unit or '-'}]"
-            fields[p.name] = (Quantity, Field(default, description=desc))
-        models[name] = create_model(
-            f"{cls.__name__}Spec",
-            __config__=ConfigDict(extra="forbid", populate_by_name=True),
-            **fields,
+def _spec_model(name: str, cls: type) -> type[BaseModel]:
+    # keyed on the type, so a type registered later under a name gets its own model
+    fields: dict[str, Any] = {
+        "type": (Literal[name], Field(description=(cls.__doc__ or "").strip().split("\n")[0]))
+    }
+    for port in cls.ports:
+        fields[_port_field(port)] = (
+            str,
+            Field(alias=port, description=f"node on port '{port}'"),
         )
-    return models
+    for p in cls.parameters:
+        default = ... if p.default is None else p.default
+        if p.kind == "curve":
+            form = curves.form_of(p)
+            desc = f"{p.description} [{form.x} {form.unit}, force N]"
+            fields[p.name] = (_table(form), Field(default, description=desc))
+            continue
+        if p.kind == "function":
+            desc = f"{p.description} [{p.unit or '-'}]"
+            fields[p.name] = (Function, Field(default, description=desc))
+            continue
+        desc = f"{p.description} [{p.unit or '-'}]"
+        fields[p.name] = (Quantity, Field(default, description=desc))
+    return create_model(
+        f"{cls.__name__}Spec",
+        __config__=ConfigDict(extra="forbid", populate_by_name=True),
+        **fields,
+    )
 
 
-def model_spec_class() -> type[BaseModel]:
-    """The pydantic model of a whole model file (depends on the registered element types)."""
-    return _model_class(tuple(element_spec_models().values()))
+def model_spec_class(used: Iterable[Any] | None = None) -> type[BaseModel]:
+    """The pydantic model of a whole model file (depends on the registered element types).
+
+    ``used``: the element types a file names.  Its model then has only those types' models
+    (each built when first needed, about a millisecond each, most of a small run's validation):
+    it reads that file as the whole model does, an element of any other type being one of an
+    unknown type for both.
+    """
+    models = element_types()
+    if used is not None:
+        names = sorted({t for t in used if isinstance(t, str) and t in models})
+        if names:  # else every type: the error names none of them, but pydantic needs one
+            models = {name: models[name] for name in names}
+    return _model_class(tuple(_spec_model(name, cls) for name, cls in models.items()))
 
 
 @functools.cache
 def _model_class(union: tuple) -> type[BaseModel]:
-    element = union[0] if len(union) == 1 else Annotated[_union(union), Field(discriminator="type")]
+    # discriminated even with one member: errors inside an element then name its type
+    element = Annotated[_union(union), Field(discriminator="type")]
     return create_model(
         "ModelSpec",
         __config__=ConfigDict(extra="forbid"),
@@ -1054,7 +1063,13 @@ def from_dict(
         )
     try:
         with paused_gc():  # a model instance per node and element: see netsim.bulk
-            spec = model_spec_class().model_validate(data)
+            elements = data.get("elements")
+            used = (
+                [el.get("type") for el in elements.values() if isinstance(el, dict)]
+                if isinstance(elements, dict)
+                else None
+            )
+            spec = model_spec_class(used).model_validate(data)
     except ValidationError as exc:
         # An unknown key is usually a misspelt required one: report it first, with the hint.
         errors = exc.errors()
