@@ -39,6 +39,7 @@ from netsim.events import (
     illinois,
     locate_user,
 )
+from netsim.interpolants import Pairs
 from netsim.linear import (
     BARY,
     MAX_POINTS,
@@ -823,7 +824,7 @@ def _joined(pieces: list):
             out[:, sel] = pieces[j].sol(tt[sel])
         return out
 
-    dense.pieces, dense.bounds = [p.sol for p in pieces], bounds  # for _Pairs
+    dense.pieces, dense.bounds = [p.sol for p in pieces], bounds  # for Pairs
 
     last = pieces[-1]
     n_ev = len(last.t_events or [])
@@ -1078,104 +1079,6 @@ class _EventTable:
         return g, val
 
 
-class _Pairs:
-    """A time-stepper's dense output at instants ``tt``, indexed like a states array (rows,
-    columns) but evaluated only where it is read: ``view[rows, columns]`` gives state
-    ``rows[i]`` at ``tt[columns[i]]`` from the step interpolants of the explicit Runge-Kutta
-    methods (RK45, RK23, DOP853) row by row; other interpolants, and ``view[:, columns]``, give
-    the whole states.  A root search over thousands of brackets then costs a few numbers per
-    bracket and iteration, not every state of the network."""
-
-    def __init__(self, dense, tt: np.ndarray) -> None:
-        self.dense, self.tt = dense, np.asarray(tt, dtype=float)
-
-    def __getitem__(self, key):
-        rows, cols = key
-        if isinstance(rows, slice):
-            return self.dense(self.tt[cols])
-        rows, t = np.asarray(rows), self.tt[np.asarray(cols)]
-        # one OdeSolution, or the pieces of a run restarted at breakpoints (_joined)
-        pieces = getattr(self.dense, "pieces", None) or [self.dense]
-        bounds = getattr(self.dense, "bounds", np.zeros(0))
-        which = np.searchsorted(bounds, t, side="left")
-        out = np.empty(len(t))
-        for j in np.unique(which):
-            here = np.flatnonzero(which == j)
-            out[here] = _rows_of(pieces[j], rows[here], t[here])
-        return out
-
-
-def _rows_of(ode_solution, rows: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """State ``rows[i]`` at ``t[i]`` from a solve_ivp OdeSolution (ascending in time)."""
-    ts, interps = getattr(ode_solution, "ts", None), getattr(ode_solution, "interpolants", ())
-    if not len(interps) or ts[-1] < ts[0]:
-        return ode_solution(t)[rows, np.arange(len(t))]
-    seg = np.clip(np.searchsorted(ts, t, side="left") - 1, 0, len(interps) - 1)
-    stacked = _stacked(ode_solution)
-    if stacked is not None:
-        kind, t_old, h, y_old, coef = stacked
-        return _rk_rows(kind, t, t_old[seg], h[seg], y_old[seg, rows], coef[seg, rows])
-    from scipy.integrate._ivp.rk import Dop853DenseOutput, RkDenseOutput
-
-    out = np.empty(len(t))
-    for k in np.unique(seg):  # step by step: a long run's coefficients are too many to stack
-        here = np.flatnonzero(seg == k)
-        f, r = interps[k], rows[here]
-        if type(f) is RkDenseOutput:
-            out[here] = _rk_rows("rk", t[here], f.t_old, f.h, f.y_old[r], f.Q[r])
-        elif type(f) is Dop853DenseOutput:
-            out[here] = _rk_rows("dop853", t[here], f.t_old, f.h, f.y_old[r], f.F.T[r])
-        else:  # implicit methods' interpolants: whole states
-            out[here] = f(t[here])[r, np.arange(len(here))]
-    return out
-
-
-def _rk_rows(kind: str, t, t_old, h, y_old, c) -> np.ndarray:
-    """An explicit Runge-Kutta interpolant at points ``t`` of steps (``t_old``, ``h``), each
-    point with its row's ``y_old`` and coefficients ``c`` (m, k), as scipy evaluates it."""
-    x = (t - t_old) / h
-    if kind == "rk":  # y_old + h Q [x, x^2, ...]
-        powers = np.cumprod(np.repeat(np.atleast_1d(x)[:, None], c.shape[1], axis=1), axis=1)
-        return y_old + h * np.sum(c * powers, axis=1)
-    y = np.zeros(len(c))  # DOP853: the nested form of scipy's _call_impl
-    for i in range(c.shape[1] - 1, -1, -1):
-        y = (y + c[:, i]) * (x if (c.shape[1] - 1 - i) % 2 == 0 else 1 - x)
-    return y + y_old
-
-
-def _stacked(ode_solution):
-    """The step interpolants of an explicit Runge-Kutta run stacked into arrays (once per
-    OdeSolution): ("rk" or "dop853", t_old, h, y_old (steps, n), coefficients (steps, n, k));
-    None for other interpolants."""
-    cached = getattr(ode_solution, "_netsim_stacked", False)
-    if cached is not False:
-        return cached
-    from scipy.integrate._ivp.rk import Dop853DenseOutput, RkDenseOutput
-
-    interps = ode_solution.interpolants
-    kinds = {type(f) for f in interps}
-    out = None
-    explicit = kinds in ({RkDenseOutput}, {Dop853DenseOutput})
-    # the states and up to 7 coefficients a step, copied: only while that stays small
-    small = explicit and len(interps) * len(interps[0].y_old) * 8 <= 4 * SAMPLE_VALUES
-    if not small:
-        pass  # implicit interpolants, or too many to copy: the caller goes step by step
-    elif kinds == {RkDenseOutput}:
-        out = ("rk", *_arrays(interps), np.stack([f.Q for f in interps]))
-    elif kinds == {Dop853DenseOutput}:
-        out = ("dop853", *_arrays(interps), np.stack([np.stack(f.F, axis=1) for f in interps]))
-    ode_solution._netsim_stacked = out
-    return out
-
-
-def _arrays(interps) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    return (
-        np.array([f.t_old for f in interps]),
-        np.array([f.h for f in interps]),
-        np.stack([f.y_old for f in interps]),
-    )
-
-
 def _locate_builtin_ivp(ode, run: _Run, builtin, sol, dense, run_end) -> None:
     """Crush peaks and rebounds of a time-stepper's run: sampled at its steps and
     ``SUBSAMPLES - 1`` points inside each, refined on its dense output for all at once.
@@ -1239,7 +1142,7 @@ def _locate_builtin_ivp(ode, run: _Run, builtin, sol, dense, run_end) -> None:
         ev, a, b, ga, gb, noise = (np.array(col) for col in zip(*found))
         cols = np.arange(len(ev))
         roots = illinois(
-            lambda tt, k: table.values(tt, _Pairs(dense, tt), ev[k], cols[: len(k)])[0],
+            lambda tt, k: table.values(tt, Pairs(dense, tt), ev[k], cols[: len(k)])[0],
             a,
             b,
             ga,

@@ -1,12 +1,12 @@
 """The row-by-row evaluation of a time-stepper's dense output that the root searches use
-(netsim.solve._Pairs): equal to scipy's own evaluation of the whole state, on every method, on
-runs restarted at breakpoints, for the stacked and the step-by-step paths."""
+(netsim.interpolants.Pairs): equal to scipy's own evaluation of the whole state, on every
+method, on runs restarted at breakpoints, for the stacked and the step-by-step paths."""
 
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from netsim import solve
+from netsim import interpolants, solve
 
 
 def _run(method):
@@ -17,15 +17,15 @@ def _run(method):
 
 
 @pytest.mark.parametrize("method", ["RK45", "RK23", "DOP853", "BDF", "LSODA", "Radau"])
-@pytest.mark.parametrize("budget", [solve.SAMPLE_VALUES, 1])
+@pytest.mark.parametrize("budget", [interpolants.STACK_VALUES, 1])
 def test_rows_at_points_equal_scipys_dense_output(method, budget, monkeypatch):
-    monkeypatch.setattr(solve, "SAMPLE_VALUES", budget)  # 1: never stacked
+    monkeypatch.setattr(interpolants, "STACK_VALUES", budget)  # 1: never stacked
     sol = _run(method)
     rng = np.random.default_rng(3)
     tt = np.sort(rng.uniform(0.0, 0.7, 400))
     rows = rng.integers(0, 3, 400)
     cols = rng.permutation(400)
-    view = solve._Pairs(sol.sol, tt)
+    view = interpolants.Pairs(sol.sol, tt)
     want = sol.sol(tt)[rows, cols]
     assert np.allclose(view[rows, cols], want, rtol=1e-13, atol=1e-15)
     assert np.array_equal(view[:, cols], sol.sol(tt[cols]))
@@ -43,5 +43,5 @@ def test_rows_of_a_run_restarted_at_breakpoints():
     rows = np.arange(301) % 3
     cols = np.arange(301)
     assert np.allclose(
-        solve._Pairs(joined.sol, tt)[rows, cols], joined.sol(tt)[rows, cols], rtol=1e-13
+        interpolants.Pairs(joined.sol, tt)[rows, cols], joined.sol(tt)[rows, cols], rtol=1e-13
     )
