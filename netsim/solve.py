@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from netsim import sizes
+from netsim import sizes, stepping
 from netsim.assemble import assemble
 from netsim.blas import one_blas_thread
 from netsim.errors import AccuracyError, NetsimError, SolverError
@@ -738,6 +738,8 @@ def _run_ivp(
     # segment (a measured table has a corner at every sample)
     breaks = np.asarray(breaks, dtype=float)
     edges = np.concatenate([[t0], breaks[(breaks > t0) & (breaks < t_end)], [t_end]])
+    if not wrapped and len(edges) == 2 and stepping.streamable(ode, method):
+        return _run_streamed(ode, t0, t_end, t_out, method, rtol, atol, builtin, progress)
     pieces, y0 = [], ode.y0
     for a, b in zip(edges[:-1], edges[1:]):
         piece = solve_ivp(
@@ -803,6 +805,32 @@ def _run_ivp(
         run.stop = (run_end, sol.y[:, -1], fired)
     if builtin and len(sol.t) > 1:
         _locate_builtin_ivp(ode, run, builtin, sol, dense, run_end)
+    return run
+
+
+def _run_streamed(ode, t0, t_end, t_out, method, rtol, atol, builtin, progress) -> _Run:
+    """One segment of a linear time-invariant network by :mod:`netsim.stepping`: no dense
+    output kept, energies by quadrature, the built-in events located block by block."""
+    table = _EventTable(ode, builtin)
+    directions = np.array([np.sign(e.direction) for e in builtin], dtype=float)
+    out = stepping.run(
+        ode,
+        table,
+        t0,
+        t_end,
+        t_out,
+        method,
+        rtol,
+        atol,
+        directions,
+        progress,
+        MAX_RHS_CALLS,
+        DIVERGED,
+    )
+    run = _Run(out.t, out.Y, None, start=t0)
+    for k, e in enumerate(builtin):
+        times, values = out.crossings[k]
+        _store_ivp(run, e, times, values, t0, out.first[k], out.t_end, out.last[k])
     return run
 
 

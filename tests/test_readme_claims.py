@@ -78,19 +78,25 @@ def test_zero_mass_node_x0_must_agree_with_its_balance():
 
 
 def _spy_solve_ivp(monkeypatch) -> dict:
-    import scipy.integrate
+    """Records the method, the number of states and whether the Jacobian is sparse of the
+    scipy solver a run creates (solve_ivp's, or netsim.stepping's for a linear network)."""
+    import scipy.integrate._ivp.ivp as ivp
     import scipy.sparse
 
     seen: dict = {}
-    real = scipy.integrate.solve_ivp
 
-    def spy(fun, span, y0, method, **kw):
-        seen["method"], seen["states"] = method, len(y0)
-        if "jac" in kw:
-            seen["sparse"] = scipy.sparse.issparse(kw["jac"](0.0, y0))
-        return real(fun, span, y0, method=method, **kw)
+    def spying(name, cls):
+        def make(fun, t0, y0, t_bound, **kw):
+            seen["method"], seen["states"] = name, len(y0)
+            if "jac" in kw:
+                jac = kw["jac"]
+                seen["sparse"] = scipy.sparse.issparse(jac(t0, y0) if callable(jac) else jac)
+            return cls(fun, t0, y0, t_bound, **kw)
 
-    monkeypatch.setattr(scipy.integrate, "solve_ivp", spy)
+        return make
+
+    for name, cls in list(ivp.METHODS.items()):
+        monkeypatch.setitem(ivp.METHODS, name, spying(name, cls))
     return seen
 
 

@@ -1,0 +1,495 @@
+"""A time-stepper's run of a linear time-invariant network, streamed block of steps by block.
+
+solve_ivp with dense output keeps every step's interpolant of every state until the run ends,
+and the energies ride along as states, so the solver's error control and right-hand side pay
+for them.  A linear time-invariant network without modes or user events is instead stepped
+here by scipy's own explicit Runge-Kutta solvers (the classes solve_ivp drives) on its motion states
+only, ``s' = J s + b`` one sparse product, and the steps' interpolants are used in blocks of
+about ``BLOCK_VALUES`` numbers, then dropped:
+
+* the output states are interpolated at the output times, as solve_ivp's ``t_eval`` does;
+* the dissipated energy and the sources' work are integrated over each step by Gauss-Legendre
+  quadrature (4 points) of the powers along the interpolant, so the energy balance checks the
+  motion the stepper produced;
+* the crush peaks and rebounds are sampled ``SUBSAMPLES`` times a step and refined in the
+  block by the Illinois method, between the two samples where the sign changes.
+
+A sign only counts where |g| exceeds the noise floor, ``NOISE`` times the event's largest value
+over the run (see :mod:`netsim.events`), which is known only at the end.  So crossings are found
+against the floor reached so far, with the largest |g| of the samples between consecutive
+crossings (a plateau of one sign); at the end, plateaus below the final floor are dropped and
+a crossing counts where the sign of the remaining plateaus changes.  A sample significant under
+the final floor is significant under every earlier one, so no crossing is lost, and the run's
+crossings are those of the samples taken all at once.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from netsim.errors import SolverError
+from netsim.events import NOISE, illinois
+from netsim.interpolants import Pairs, rk_rows, stacked
+
+EXPLICIT = ("RK45", "RK23", "DOP853")
+SUBSAMPLES = 4  # event samples per step (the last the step's end)
+BLOCK_VALUES = 1_000_000  # numbers of step interpolants used at once
+ROUND_OFF = 1e-13  # relative round-off of an event function from an interpolant
+_X, _W = np.polynomial.legendre.leggauss(4)
+GAUSS_THETA, GAUSS_WEIGHT = (_X + 1) / 2, _W / 2  # on [0, 1]
+
+
+@dataclass
+class Streamed:
+    """What a streamed run gives back: output times [s] and states (layout of ``ode.y0``,
+    energies [J] included), and per built-in event its crossings (times [s], values) and its
+    value at the run's two ends."""
+
+    t: np.ndarray
+    Y: np.ndarray
+    crossings: list[tuple[np.ndarray, np.ndarray]]
+    first: np.ndarray
+    last: np.ndarray
+    t_end: float
+
+
+def streamable(ode, method) -> bool:
+    """True when :func:`run` can take this segment: linear and time invariant, no internal
+    states, no modes, energies the last two states, and an explicit Runge-Kutta method (whose
+    interpolants are as accurate as its steps: LSODA's and BDF's, of lower order at times,
+    would make the quadrature of the energies the weak link of the energy balance)."""
+    from netsim.linear import is_lti
+
+    return (
+        method in EXPLICIT
+        and is_lti(ode)
+        and not ode.dae.modal_groups
+        and ode.layout.size == ode.n_motion + 2
+    )
+
+
+def _matvec(J: sp.csr_matrix, b: np.ndarray) -> Callable[[float, np.ndarray], np.ndarray]:
+    """``s -> J s + b`` at the cost of the product alone: a small J dense, a large one through
+    scipy's compiled CSR kernel (its operator dispatch costs more than the product itself on a
+    chain of a thousand masses, evaluated thousands of times)."""
+    n = J.shape[0]
+    if n <= 64:
+        D = J.toarray()
+        return lambda t, s: D @ s + b
+    try:
+        from scipy.sparse._sparsetools import csr_matvec
+    except ImportError:  # pragma: no cover - a scipy that moved its kernels
+        return lambda t, s: J @ s + b
+    indptr, indices, data = J.indptr, J.indices, J.data
+
+    def f(t: float, s: np.ndarray) -> np.ndarray:
+        out = b.copy()
+        csr_matvec(n, n, indptr, indices, data, s, out)
+        return out
+
+    return f
+
+
+def run(
+    ode,
+    table,
+    t0: float,
+    t_end: float,
+    t_out: np.ndarray | None,
+    method: str,
+    rtol: float,
+    atol: float,
+    directions: np.ndarray,
+    progress: Callable[[float], None] | None,
+    max_calls: int,
+    diverged: float,
+) -> Streamed:
+    """Step ``ode`` (see :func:`streamable`) from ``t0`` to ``t_end`` with solve_ivp's
+    ``method``; ``table`` is the :class:`netsim.solve._EventTable` of the built-in events,
+    ``directions`` their crossing directions (+1, -1, 0)."""
+    from scipy.integrate._ivp.ivp import METHODS
+
+    n = ode.n_motion
+    J, b = table._J, table._b
+    solver = METHODS[method](_matvec(J, b), t0, ode.y0[:n].copy(), t_end, rtol=rtol, atol=atol)
+    stream = _Stream(ode, table, t0, t_out, directions)
+    while solver.status == "running":
+        message = solver.step()
+        if solver.status == "failed":
+            raise SolverError(
+                f"the solver ({method}) failed at t = {solver.t:.6g} s: {message}; try another "
+                "--method, looser --rtol/--atol, or check the model's parameters"
+            )
+        y = solver.y
+        if not (np.all(np.isfinite(y)) and np.max(np.abs(y), initial=0.0) < diverged):
+            raise SolverError(
+                f"the solution diverged at t = {solver.t:.6g} s (|state| beyond {diverged:g}); "
+                "check the elements' parameters, or try --method Radau"
+            )
+        if solver.nfev > max_calls:
+            raise SolverError(
+                f"the solver ({method}) made {max_calls:,} evaluations and reached only "
+                f"t = {solver.t:.6g} s; try another --method or looser --rtol/--atol"
+            )
+        stream.add(solver.dense_output(), solver.t_old, solver.t, y)
+        if progress is not None:
+            progress(solver.t)
+    return stream.finish()
+
+
+class _Stream:
+    """The blocks of a run's steps, and what is carried from one block to the next."""
+
+    def __init__(self, ode, table, t0: float, t_out, directions: np.ndarray) -> None:
+        self.ode, self.table, self.t_out = ode, table, t_out
+        self.affine = _affine(table)
+        self.directions = directions
+        self.size = ode.layout.size
+        y0 = ode.y0
+        self.E = y0[ode.layout.energies].copy()  # energies at the end of the last step [J]
+        self.steps: list = []  # (interpolant, t_old, t_new, y_new) of the present block
+        g0, self.first = table.values(np.array([t0]), y0[:, None])
+        g0 = g0[:, 0]
+        self.first = self.first[:, 0]
+        self.scale = np.abs(g0)
+        self.edge_g = g0.copy()  # each event at the end of the last block
+        self.seen = 1  # samples so far (the start is sample 0)
+        sig = np.abs(g0) > NOISE * np.maximum(self.scale, 1e-300)
+        self.prev_i = np.where(sig, 0, -1)  # the last significant sample, and its value
+        self.prev_g = g0.copy()
+        self.carry = np.abs(g0)  # the largest |g| since the last crossing
+        self.found: list[tuple] = []  # per block: crossings (see _detect)
+        self.out_t: list[np.ndarray] = []
+        self.out_Y: list[np.ndarray] = []
+        if t_out is None or np.any(t_out == t0):
+            self.out_t.append(np.array([t0]))
+            self.out_Y.append(y0[:, None].copy())
+        self.t_last = t0
+        self.y_last = y0[: ode.n_motion].copy()
+
+    def add(self, interp, t_old: float, t_new: float, y_new: np.ndarray) -> None:
+        self.steps.append((interp, t_old, t_new, y_new.copy()))
+        width = self.ode.n_motion * 8  # an interpolant's coefficients, at most
+        if len(self.steps) * width >= BLOCK_VALUES:
+            self._block()
+
+    # -- one block -------------------------------------------------------------------------
+    def _block(self) -> None:
+        from scipy.integrate import OdeSolution
+
+        steps, self.steps = self.steps, []
+        if not steps:
+            return
+        interps = [s[0] for s in steps]
+        t_old = np.array([s[1] for s in steps])
+        t_new = np.array([s[2] for s in steps])
+        y_new = np.stack([s[3] for s in steps])  # (B, n)
+        sol = _Padded(OdeSolution(np.concatenate([[t_old[0]], t_new]), interps), self.size)
+        h = t_new - t_old
+        E_start = self._energies(sol, t_old, h)  # energies at each step's start (B, 2)
+        self._outputs(sol, t_old, t_new, h, y_new, E_start)
+        self._detect(sol, t_old, t_new, h, y_new)
+        self.t_last, self.y_last = float(t_new[-1]), y_new[-1]
+
+    def _full(self, S: np.ndarray) -> np.ndarray:
+        """Motion states (n, k) padded with zero rows to the layout of ``ode.y0``."""
+        out = np.zeros((self.size, S.shape[1]))
+        out[: S.shape[0]] = S
+        return out
+
+    def _powers(self, t: np.ndarray, S: np.ndarray) -> np.ndarray:
+        """(dissipated power, sources' power) [W] at instants ``t`` of motion states S, (2, k)."""
+        ode, Y = self.ode, self._full(S)
+        if ode._lean_parts():  # every node a state or at rest: the powers from the states
+            x, v, z = ode._split(Y, t)
+            return np.vstack(ode.dae.powers(x, v, z, t))
+        return ode.derivatives(t, Y)[ode.layout.energies]
+
+    def _energies(self, sol, t_old: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """Energies [J] at the start of each step of the block; advances ``self.E``."""
+        S = _at_fractions(sol, t_old, h, GAUSS_THETA)  # (n, B, 4)
+        tq = (t_old[:, None] + GAUSS_THETA[None, :] * h[:, None]).ravel()
+        P = self._powers(tq, S.reshape(S.shape[0], -1)).reshape(2, len(h), -1)
+        gained = (P * GAUSS_WEIGHT).sum(axis=2) * h  # (2, B)
+        ends = self.E[:, None] + np.cumsum(gained, axis=1)
+        starts = np.hstack([self.E[:, None], ends[:, :-1]])
+        self.E = ends[:, -1].copy()
+        return starts.T
+
+    def _outputs(self, sol, t_old, t_new, h, y_new, E_start) -> None:
+        """The output states in the block: at the requested times (interpolated, energies to
+        the instant by quadrature), or at every step's end."""
+        n = self.ode.n_motion
+        if self.t_out is None:
+            Y = np.empty((self.size, len(t_new)))
+            Y[:n] = y_new.T
+            E_end = np.vstack([E_start[1:], self.E[None, :]])
+            Y[n:] = E_end.T
+            self.out_t.append(t_new.copy())
+            self.out_Y.append(Y)
+            return
+        tt = self.t_out[(self.t_out > t_old[0]) & (self.t_out <= t_new[-1])]
+        if not len(tt):
+            return
+        step = np.minimum(np.searchsorted(t_new, tt, side="left"), len(t_new) - 1)
+        S = sol.sol(tt)  # (n, k)
+        u = (tt - t_old[step]) / h[step]  # the fraction of its step each output time is at
+        tq = (t_old[step, None] + u[:, None] * GAUSS_THETA[None, :] * h[step, None]).ravel()
+        Sq = sol.sol(tq)
+        P = self._powers(tq, Sq).reshape(2, len(tt), -1)
+        partial = (P * GAUSS_WEIGHT).sum(axis=2) * (u * h[step])
+        Y = np.empty((self.size, len(tt)))
+        Y[:n] = S
+        Y[n:] = E_start[step].T + partial
+        self.out_t.append(tt)
+        self.out_Y.append(Y)
+
+    def _detect(self, sol, t_old, t_new, h, y_new) -> None:
+        """Sign changes of the events on the block's samples, refined where they match the
+        event's direction; plateaus' largest |g| kept for the final floor."""
+        frac = np.arange(1, SUBSAMPLES) / SUBSAMPLES
+        inner = _at_fractions(sol, t_old, h, frac)  # (n, B, SUBSAMPLES - 1)
+        S = np.concatenate([inner, y_new.T[:, :, None]], axis=2).reshape(len(y_new[0]), -1)
+        ts = np.hstack([t_old[:, None] + frac[None, :] * h[:, None], t_new[:, None]]).ravel()
+        if self.affine is not None and stacked(sol) is not None:
+            Rg, g0 = self.affine[:2]
+            G = Rg @ S + g0[:, None]
+        else:
+            G, _ = self.table.values(ts, self._full(S))
+        n_ev, width = G.shape
+        absG = np.abs(G)
+        self.scale = np.maximum(self.scale, absG.max(axis=1, initial=0.0))
+        floor = NOISE * np.maximum(self.scale, 1e-300)
+        sig = absG > floor[:, None]
+        offset = self.seen
+        cols = offset + np.arange(width)
+        idx = np.maximum.accumulate(
+            np.hstack([self.prev_i[:, None], np.where(sig, cols[None, :], -1)]), axis=1
+        )
+        before = idx[:, :-1]
+        k, c = np.nonzero(sig & (before >= 0))
+        i = before[k, c]
+        g_i = np.where(i >= offset, G[k, np.maximum(i - offset, 0)], self.prev_g[k])
+        g_c = G[k, c]
+        change = np.sign(g_c) != np.sign(g_i)
+        k, c, g_c = k[change], c[change], g_c[change]
+        # the largest |g| of each plateau: from the row's start (or a crossing) to the next
+        starts = np.concatenate([np.arange(n_ev) * width, k * width + c])
+        kind = np.concatenate([np.zeros(n_ev, dtype=np.int8), np.ones(len(k), dtype=np.int8)])
+        order = np.lexsort((kind, starts))
+        starts, kind = starts[order], kind[order]
+        length = np.diff(np.append(starts, n_ev * width))
+        top = np.where(length > 0, np.maximum.reduceat(absG.ravel(), starts), 0.0)
+        # each crossing's plateau before it is the segment before its own start
+        where = np.flatnonzero(kind == 1)
+        before_top = top[where - 1].copy()
+        first = kind[where - 1] == 0  # the row's first crossing: with what came before
+        before_top[first] = np.maximum(before_top[first], self.carry[k[first]])
+        row_seg = np.flatnonzero(kind == 0)
+        last_seg = np.append(row_seg[1:], len(starts)) - 1  # each row's last segment
+        has = last_seg > row_seg
+        self.carry = np.where(has, top[last_seg], np.maximum(self.carry, top[row_seg]))
+        # refine the crossings in the event's direction, between the last sample of the other
+        # sign and the next one (all in one step of this block)
+        d = self.directions[k]
+        match = (d == 0) | (np.sign(g_c) == d)
+        roots, values = np.full(len(k), np.nan), np.full(len(k), np.nan)
+        mk, mc = k[match], c[match]
+        if len(mk):
+            pos = np.maximum.accumulate(np.where(G > 0, np.arange(width), -1), axis=1)
+            neg = np.maximum.accumulate(np.where(G < 0, np.arange(width), -1), axis=1)
+            prior = np.maximum(mc - 1, 0)
+            lo = np.where(np.sign(G[mk, mc]) > 0, neg[mk, prior], pos[mk, prior])
+            lo = np.where(mc > 0, lo, -1)
+            t_lo = np.where(lo >= 0, ts[np.maximum(lo, 0)], t_old[0])
+            g_lo = np.where(lo >= 0, G[mk, np.maximum(lo, 0)], self.edge_g[mk])
+            hi = lo + 1
+            t_hi, g_hi = ts[hi], G[mk, hi]
+            # no sign left at the block's start: the change was in a stretch of noise before
+            flat = (lo < 0) & (np.sign(g_lo) == np.sign(g_hi))
+            r = np.where(flat, t_old[0], t_lo)
+            go = np.flatnonzero(~flat & (g_lo != 0))
+            step = np.maximum(hi, 0) // SUBSAMPLES  # the step each bracket lies in
+            arrays = stacked(sol) if self.affine is not None else None
+            if arrays is not None:  # the events' own polynomials on each bracket's step
+                kind, _, hs, y_old, coef = arrays
+                Rg, g0, Rv, v0 = self.affine
+                gy, gc = _poly(Rg, g0, mk, step, y_old, coef)
+
+                def g(tt, j):
+                    s, jj = step[go[j]], go[j]
+                    return rk_rows(kind, tt, t_old[s], hs[s], gy[jj], gc[jj])
+
+                def value(tt):
+                    vy, vc = _poly(Rv, v0, mk, step, y_old, coef)
+                    return rk_rows(kind, tt, t_old[step], hs[step], vy, vc)
+
+            else:
+
+                def g(tt, j):
+                    ids = np.arange(len(j))
+                    return self.table.values(tt, Pairs(sol, tt), mk[go[j]], ids)[0]
+
+                def value(tt):
+                    return self.table.values(tt, Pairs(sol, tt), mk, np.arange(len(mk)))[1]
+
+            if len(go):
+                r[go] = illinois(
+                    g,
+                    t_lo[go],
+                    t_hi[go],
+                    g_lo[go],
+                    g_hi[go],
+                    subset=True,
+                    noise=ROUND_OFF * self.scale[mk[go]],
+                )
+            roots[match] = r
+            values[match] = value(r)
+        self.found.append((k, np.sign(g_c), before_top, roots, values))
+        has_sig = idx[:, -1] >= 0
+        last_i = idx[has_sig, -1]
+        self.prev_g[has_sig] = np.where(
+            last_i >= offset, G[has_sig, np.maximum(last_i - offset, 0)], self.prev_g[has_sig]
+        )
+        self.prev_i = idx[:, -1]
+        self.edge_g = G[:, -1].copy()
+        self.seen += width
+
+    # -- the end ---------------------------------------------------------------------------
+    def finish(self) -> Streamed:
+        self._block()
+        n_ev = len(self.first)
+        end_state = self._full(self.y_last[:, None])
+        _, last = self.table.values(np.array([self.t_last]), end_state)
+        floor = NOISE * np.maximum(self.scale, 1e-300)
+        crossings = _kept(self.found, self.carry, floor, n_ev)
+        return Streamed(
+            np.concatenate(self.out_t),
+            np.hstack(self.out_Y),
+            crossings,
+            self.first,
+            last[:, 0],
+            self.t_last,
+        )
+
+
+class _Padded:
+    """A block's OdeSolution whose whole states come padded to the layout of ``ode.y0`` (the
+    energy rows zero: no event reads them), read row by row as :class:`Pairs` does."""
+
+    def __init__(self, sol, size: int) -> None:
+        self.sol, self.size = sol, size
+        self.ts, self.interpolants = sol.ts, sol.interpolants
+
+    def __call__(self, t) -> np.ndarray:
+        S = self.sol(t)
+        out = np.zeros((self.size, S.shape[1]))
+        out[: S.shape[0]] = S
+        return out
+
+
+def _kept(found: list[tuple], carry: np.ndarray, floor: np.ndarray, n_ev: int):
+    """Each event's (times, values) of the crossings that separate plateaus above its final
+    ``floor`` of opposite signs: at each such change, the first crossing after the last
+    plateau kept (it was refined when it is in the event's direction)."""
+    if found:
+        k, sign, top, roots, values = (np.concatenate(col) for col in zip(*found))
+    else:
+        k = np.zeros(0, dtype=np.int64)
+        sign = top = roots = values = np.zeros(0)
+    order = np.argsort(k, kind="stable")  # blocks in time order, events grouped
+    k, sign, top, roots, values = k[order], sign[order], top[order], roots[order], values[order]
+    # the plateaus of each event: before each crossing, and after the last (carry)
+    counts = np.bincount(k, minlength=n_ev)
+    lead = np.concatenate([[0], np.cumsum(counts)[:-1]])  # each event's first crossing
+    m = len(k)
+    p_event = np.concatenate([k, np.arange(n_ev)])
+    p_top = np.concatenate([top, carry])
+    # the sign of each plateau: the sign before crossing j is minus its sign after; the last
+    # plateau has the sign after the event's last crossing
+    p_sign = np.concatenate([-sign, np.zeros(n_ev)])
+    with_any = counts > 0
+    p_sign[m + np.flatnonzero(with_any)] = sign[lead[with_any] + counts[with_any] - 1]
+    # the plateau's place in its event's sequence: crossing j's plateau comes right before it
+    p_rank = np.concatenate([np.arange(m) - lead[k], counts])
+    order = np.lexsort((p_rank, p_event))
+    p_event, p_top, p_sign, p_rank = p_event[order], p_top[order], p_sign[order], p_rank[order]
+    kept = np.flatnonzero((p_top > floor[p_event]) & (p_sign != 0))
+    a, b = kept[:-1], kept[1:]
+    change = (p_event[a] == p_event[b]) & (p_sign[a] != p_sign[b])
+    # the crossing right after kept plateau a is crossing number p_rank[a] of its event
+    ev, rank = p_event[a[change]], p_rank[a[change]]
+    pick = lead[ev] + rank
+    real = np.isfinite(roots[pick])  # in the event's direction
+    ev, pick = ev[real], pick[real]
+    return [(roots[pick[ev == e]], values[pick[ev == e]]) for e in range(n_ev)]
+
+
+def _affine(table):
+    """Each built-in event's function and value as affine maps of the motion states s:
+    ``g = Rg s + g0``, ``value = Rv s + v0`` (sparse, one row per event), or None when one
+    needs the network evaluated.  A crush of node p (less node q) reads v and x rows, a node at
+    rest contributing 0 and its position; a rebound's acceleration is the row of J s + b."""
+    rows = np.arange(len(table.p))
+    if not len(rows) or not table._direct(rows).all():
+        return None
+    n = table.ode.n_motion
+    gi, gj, gd, vi, vj, vd = ([] for _ in range(6))
+    g0, v0 = np.zeros(len(rows)), np.zeros(len(rows))
+    crush = ~table.rebound
+    for node, sign in ((table.p, 1.0), (table.q, -1.0)):
+        vr, xr = table._vrow[node], table._xrow[node]
+        on = crush & (vr >= 0)
+        gi.append(rows[on]), gj.append(vr[on]), gd.append(np.full(on.sum(), sign))
+        on = crush & (xr >= 0)
+        vi.append(rows[on]), vj.append(xr[on]), vd.append(np.full(on.sum(), sign))
+        rest = crush & (xr < 0)
+        v0[rest] += sign * table._x_still[node[rest]]
+    reb = rows[table.rebound]
+    if len(reb):
+        vr = table._vrow[table.p[reb]]
+        Jr = table._J[vr].tocoo()
+        gi.append(reb[Jr.row]), gj.append(Jr.col), gd.append(Jr.data)
+        g0[reb] = table._b[vr]
+        vi.append(reb), vj.append(vr), vd.append(np.ones(len(reb)))
+
+    def matrix(i, j, d):
+        shape = (len(rows), n)
+        return sp.csr_matrix((np.concatenate(d), (np.concatenate(i), np.concatenate(j))), shape)
+
+    return matrix(gi, gj, gd), g0, matrix(vi, vj, vd), v0
+
+
+def _poly(R, r0, ev, step, y_old, coef) -> tuple[np.ndarray, np.ndarray]:
+    """The interpolant of ``R s + r0`` for event ``ev[j]`` on step ``step[j]``: its value at
+    the step's start (j,) and its coefficients (j, K), as :func:`rk_rows` reads them."""
+    rows = R[ev]
+    owner = np.repeat(np.arange(len(ev)), np.diff(rows.indptr))
+    at = step[owner]
+    y = np.bincount(owner, rows.data * y_old[at, rows.indices], len(ev)) + r0[ev]
+    terms = coef[at, rows.indices, :] * rows.data[:, None]
+    c = np.stack([np.bincount(owner, terms[:, i], len(ev)) for i in range(coef.shape[2])], 1)
+    return y, c
+
+
+def _at_fractions(sol, t_old: np.ndarray, h: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """Motion states at ``t_old + theta h`` of every step of ``sol``, (n, B, len(theta)):
+    the explicit Runge-Kutta interpolants stacked and evaluated at once, others step by step."""
+    arrays = stacked(sol)
+    if arrays is None:
+        return np.stack([f(t + theta * dt) for f, t, dt in zip(sol.interpolants, t_old, h)], axis=1)
+    kind, _, hs, y_old, coef = arrays  # y_old (B, n), coef (B, n, K)
+    if kind == "rk":  # y_old + h Q [x, x^2, ...]
+        powers = theta[None, :] ** np.arange(1, coef.shape[2] + 1)[:, None]  # (K, m)
+        out = y_old[:, :, None] + hs[:, None, None] * (coef @ powers)
+    else:  # DOP853's nested form, as scipy evaluates it
+        K = coef.shape[2]
+        out = np.zeros((*y_old.shape, len(theta)))
+        for i in range(K - 1, -1, -1):
+            out = (out + coef[:, :, i, None]) * (theta if (K - 1 - i) % 2 == 0 else 1 - theta)
+        out = out + y_old[:, :, None]
+    return out.transpose(1, 0, 2)
