@@ -1,0 +1,130 @@
+"""The streamed time-stepper run of linear time-invariant networks (netsim.stepping): no dense
+output kept, energies by quadrature, events located block by block.
+
+Checked against references that do not use netsim's solver: the test's own elimination and
+scipy.linalg.expm (random_networks.reference), a dense sample of that exact solution for the
+largest crush, and the exact path's event lists (matrix exponential and its own root search)
+for every node, with blocks of every size down to one step."""
+
+import os
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+from random_networks import reference, specs
+
+import netsim
+from netsim import stepping
+
+PROFILE = dict(
+    deadline=None,
+    derandomize=os.environ.get("CI") == "true",
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+
+
+@settings(max_examples=20, **PROFILE)
+@given(
+    spec=specs(mass=(1.0, 2000.0), spring=(1e3, 1e5), damper=(1e2, 1e4), max_masses=8, max_zero=2),
+    t_end=st.floats(0.01, 0.2),
+    n_out=st.integers(1, 30),
+    uniform=st.booleans(),
+    method=st.sampled_from(["RK45", "DOP853"]),
+    tiny_blocks=st.booleans(),
+)
+def test_streamed_runs_agree_with_the_reference(
+    monkeypatch, spec, t_end, n_out, uniform, method, tiny_blocks
+):
+    """Every node's motion at every requested instant (a random dt or a random non-uniform
+    t_eval), the energy dissipated, and every node's largest crush (at least the largest value
+    of a dense sample of the exact solution, and that solution's value at the reported time)."""
+    if tiny_blocks:  # one step a block: every crossing and plateau spans block boundaries
+        monkeypatch.setattr(stepping, "BLOCK_VALUES", 1)
+    net = spec.network()
+    names = spec.names()
+    rng = np.random.default_rng(n_out)
+    dt, t_eval = (t_end / (n_out + 0.37), None) if uniform else (None, None)
+    if not uniform:
+        t_eval = np.unique(np.concatenate([[t_end], rng.uniform(0.0, t_end, n_out)]))
+    try:
+        res = netsim.simulate(
+            net,
+            t_end,
+            dt=dt,
+            t_eval=t_eval,
+            method=method,
+            rtol=1e-10,
+            atol=1e-13,
+            max_crush_of=names,
+        )
+    except netsim.ReductionError:
+        assume(False)
+    if t_eval is not None:
+        assert np.array_equal(res.t, t_eval)
+    dense = np.linspace(0.0, t_end, 3001)
+    at = np.array([res.max_crush(name)[1] for name in names])
+    ref = reference(spec, np.concatenate([res.t, dense, at]))
+    assert ref is not None
+    k, d = len(res.t), len(dense)
+    X, diss, e0 = ref[0], ref[2], ref[3]
+    scale = max(np.max(np.abs(X)), 1e-12)
+    for i, name in enumerate(names):
+        assert np.max(np.abs(res[f"{name}.x"] - X[i, :k])) <= 1e-7 * scale, name
+        C, t_c = res.max_crush(name)
+        assert C >= np.max(X[i, k : k + d]) - 1e-7 * scale, name  # nothing larger missed
+        assert C == pytest.approx(X[i, k + d + i], abs=1e-7 * scale), name
+    assert np.max(np.abs(res.energy["dissipated"] - diss[:k])) <= 1e-7 * e0 + 1e-300
+    assert res.energy_balance_error < 1e-7
+
+
+def _chain(n: int) -> netsim.Network:
+    """n masses in a row, spring and damper between neighbours, the first against a wall and
+    the only one moving: the others are at rest until the wave reaches them (their velocities
+    start at round-off, which must make no crossings)."""
+    net = netsim.Network("chain").fixed("wall")
+    for i in range(n):
+        net.mass(f"m{i}", 1.0 + 0.1 * i, v0=1.0 if i == 0 else 0.0)
+        prev = "wall" if i == 0 else f"m{i - 1}"
+        net.spring(f"k{i}", f"m{i}", prev, 1e4 * (1 + 0.05 * i))
+        net.damper(f"c{i}", f"m{i}", prev, 2.0)
+    return net
+
+
+@pytest.mark.parametrize("block", [None, 1, 3000])
+@pytest.mark.parametrize("method", ["RK45", "DOP853"])
+def test_every_peak_and_rebound_of_every_node_is_the_exact_paths(monkeypatch, block, method):
+    """A chain of 12 masses over 0.4 s (many peaks each): the crush peaks and rebounds of every
+    mass equal the exact path's (matrix exponential), one for one, whatever the block size."""
+    if block is not None:
+        monkeypatch.setattr(stepping, "BLOCK_VALUES", block)
+    net = _chain(12)
+    ex = netsim.simulate(net, 0.4, dt=1e-3, method="exact")
+    st_ = netsim.simulate(net, 0.4, dt=1e-3, method=method, rtol=1e-11, atol=1e-14)
+    assert st_.info["method"] == method
+    for i in range(12):
+        node = f"m{i}"
+        t_ex, x_ex = ex.crush_peaks(node)
+        t_st, x_st = st_.crush_peaks(node)
+        assert len(t_ex) >= 3 and len(t_st) == len(t_ex), node
+        assert np.allclose(t_st, t_ex, atol=1e-8), node
+        assert np.allclose(x_st, x_ex, rtol=1e-7, atol=1e-12), node
+        (t_r, v_r), (t_re, v_re) = st_.rebounds[node], ex.rebounds[node]
+        assert len(t_r) == len(t_re) and np.allclose(t_r, t_re, atol=1e-7), node
+        assert np.allclose(v_r, v_re, rtol=1e-7, atol=1e-12), node
+        assert st_.max_crush(node) == pytest.approx(ex.max_crush(node), rel=1e-7)
+        assert st_.rebound(node) == pytest.approx(ex.rebound(node), rel=1e-6)
+    assert np.allclose(st_.energy["dissipated"], ex.energy["dissipated"], rtol=1e-8, atol=1e-12)
+
+
+def test_the_streamed_path_keeps_no_dense_output(monkeypatch):
+    """The run never asks solve_ivp (and so never keeps a dense output of every step): the
+    steps are taken by scipy's solver class directly, and dropped block by block."""
+    import scipy.integrate
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("solve_ivp called")
+
+    monkeypatch.setattr(scipy.integrate, "solve_ivp", refuse)
+    res = netsim.simulate(_chain(70), 0.05, dt=1e-3, rtol=1e-6, atol=1e-9)
+    assert res.info["method"] in stepping.EXPLICIT
