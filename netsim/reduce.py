@@ -124,6 +124,7 @@ class ReducedODE:
         self._u_lu_regular = None
         self._Fu = None  # dF/du (all nodes), constant for linear networks
         self._jac_const = None
+        self._maps: tuple | None = None  # (X, V) of the node motion, with _jac_const
         self._lean: tuple | None = None  # see _lean_parts: computed on the first rhs call
         x = dae.x0.copy()[:, None]
         v = np.where(dae.fixed, 0.0, dae.v0)[:, None]
@@ -454,9 +455,8 @@ class ReducedODE:
         Fu, jx, jv = (sp.csr_matrix(m) for m in self._u_jacobian(x, v, z, tt))
         r, Z = self.roles, self._Z
         if self.n1 + self.n0:
-            Gy = (jx[Z] @ self._Px + jv[Z] @ self._Pv).tocsc()
-            D = -spla.spsolve(Fu[Z].tocsc(), Gy)
-            D = D.tocsr() if sp.issparse(D) else sp.csr_matrix(D.reshape(len(Z), -1))
+            Gy = (jx[Z] @ self._Px + jv[Z] @ self._Pv).tocsr()
+            D = -_sparse_solve(Fu[Z], Gy)
             X = self._Px + self._Eu_x @ D
             V = self._Pv + self._Eu_v @ D
         else:
@@ -466,8 +466,23 @@ class ReducedODE:
         n_rest = self.layout.size - self.n_motion
         J = sp.bmat([[J, None], [None, sp.csr_matrix((n_rest, n_rest))]]).tocsr()
         if self.linear:
-            self._jac_const = J
+            self._jac_const, self._maps = J, (X.tocsr(), V.tocsr())
         return J
+
+    def motion_maps(self):
+        """(X, x_c, V, v_c) with node positions ``x = X s + x_c`` [m] and velocities
+        ``v = V s + v_c`` [m/s] (as :meth:`complete` gives them) of the motion states s, for a
+        linear time-invariant network without rigid links or sources on algebraic nodes;
+        else None.  The powers along a run then cost two sparse products."""
+        from netsim.linear import is_lti
+
+        if not is_lti(self) or self.dae.links is not None or self._alg_power:
+            return None
+        if getattr(self, "_maps", None) is None:
+            self.jac(0.0, self.y0)
+        X, V = self._maps
+        x, v, _, _ = self.complete(np.zeros(1), np.zeros((self.layout.size, 1)))
+        return X, x[:, 0], V, v[:, 0]
 
     # -- outputs ---------------------------------------------------------------------------------
     def motion(self, t: np.ndarray, Y: np.ndarray, h: float = 1e-6):
@@ -504,6 +519,24 @@ class ReducedODE:
             xm = self.complete(t - h, Y - h * f)[0]
             v[imp] = (xp[imp] - xm[imp]) / (2 * h)
         return v
+
+
+def _sparse_solve(A: sp.spmatrix, B: sp.csr_matrix, block: int = 256) -> sp.csr_matrix:
+    """A^-1 B for a square sparse A and a sparse B of many columns, sparse: a diagonal A
+    (every zero-mass node's balance its own unknown, as in a Maxwell chain) by scaling the
+    rows, otherwise an LU applied to blocks of ``block`` dense columns (scipy's spsolve takes
+    a sparse right-hand side one column at a time, in Python: seconds for a thousand)."""
+    A = sp.csr_matrix(A)
+    diag = A.diagonal()
+    if A.nnz == np.count_nonzero(diag) and np.all(diag != 0):
+        return (sp.diags(1.0 / diag) @ B).tocsr()
+    lu = spla.splu(A.tocsc())
+    B = B.tocsc()
+    parts = [
+        sp.csc_matrix(lu.solve(B[:, lo : lo + block].toarray()))
+        for lo in range(0, B.shape[1], block)
+    ]
+    return sp.hstack(parts, format="csr") if parts else sp.csr_matrix(B.shape)
 
 
 def _factor_mass(dae: DAE, inertial: np.ndarray, M_II: sp.csc_matrix):

@@ -147,6 +147,7 @@ class _Stream:
     def __init__(self, ode, table, t0: float, t_out, directions: np.ndarray) -> None:
         self.ode, self.table, self.t_out = ode, table, t_out
         self.affine = _affine(table)
+        self.maps = ode.motion_maps()
         self.directions = directions
         self.size = ode.layout.size
         y0 = ode.y0
@@ -157,10 +158,8 @@ class _Stream:
         self.first = self.first[:, 0]
         self.scale = np.abs(g0)
         self.edge_g = g0.copy()  # each event at the end of the last block
-        self.seen = 1  # samples so far (the start is sample 0)
-        sig = np.abs(g0) > NOISE * np.maximum(self.scale, 1e-300)
-        self.prev_i = np.where(sig, 0, -1)  # the last significant sample, and its value
-        self.prev_g = g0.copy()
+        # the sign of the last significant sample (0: none yet)
+        self.prev_sign = np.sign(g0).astype(np.int8)
         self.carry = np.abs(g0)  # the largest |g| since the last crossing
         self.found: list[tuple] = []  # per block: crossings (see _detect)
         self.out_t: list[np.ndarray] = []
@@ -203,11 +202,12 @@ class _Stream:
 
     def _powers(self, t: np.ndarray, S: np.ndarray) -> np.ndarray:
         """(dissipated power, sources' power) [W] at instants ``t`` of motion states S, (2, k)."""
-        ode, Y = self.ode, self._full(S)
-        if ode._lean_parts():  # every node a state or at rest: the powers from the states
-            x, v, z = ode._split(Y, t)
-            return np.vstack(ode.dae.powers(x, v, z, t))
-        return ode.derivatives(t, Y)[ode.layout.energies]
+        ode = self.ode
+        if self.maps is not None:  # node motion affine in the states: two sparse products
+            X, x_c, V, v_c = self.maps
+            x, v = X @ S + x_c[:, None], V @ S + v_c[:, None]
+            return np.vstack(ode.dae.powers(x, v, np.zeros((0, S.shape[1])), t))
+        return ode.derivatives(t, self._full(S))[ode.layout.energies]
 
     def _energies(self, sol, t_old: np.ndarray, h: np.ndarray) -> np.ndarray:
         """Energies [J] at the start of each step of the block; advances ``self.E``."""
@@ -265,18 +265,20 @@ class _Stream:
         self.scale = np.maximum(self.scale, absG.max(axis=1, initial=0.0))
         floor = NOISE * np.maximum(self.scale, 1e-300)
         sig = absG > floor[:, None]
-        offset = self.seen
-        cols = offset + np.arange(width)
-        idx = np.maximum.accumulate(
-            np.hstack([self.prev_i[:, None], np.where(sig, cols[None, :], -1)]), axis=1
-        )
-        before = idx[:, :-1]
-        k, c = np.nonzero(sig & (before >= 0))
-        i = before[k, c]
-        g_i = np.where(i >= offset, G[k, np.maximum(i - offset, 0)], self.prev_g[k])
+        # the sign of the last significant sample up to each one (the one before the block
+        # first), forward-filled across insignificant samples where a row has them
+        F = np.sign(G).astype(np.int8)
+        F[~sig] = 0
+        F = np.hstack([self.prev_sign[:, None], F])
+        holes = np.flatnonzero((F == 0).any(axis=1))
+        if len(holes):
+            sub = F[holes]
+            at = np.where(sub != 0, np.arange(width + 1), 0)
+            np.maximum.accumulate(at, axis=1, out=at)
+            F[holes] = np.take_along_axis(sub, at, axis=1)
+        # a crossing at each significant sample whose sign differs from the last one's
+        k, c = np.nonzero((F[:, 1:] != F[:, :-1]) & (F[:, :-1] != 0))
         g_c = G[k, c]
-        change = np.sign(g_c) != np.sign(g_i)
-        k, c, g_c = k[change], c[change], g_c[change]
         # the largest |g| of each plateau: from the row's start (or a crossing) to the next
         starts = np.concatenate([np.arange(n_ev) * width, k * width + c])
         kind = np.concatenate([np.zeros(n_ev, dtype=np.int8), np.ones(len(k), dtype=np.int8)])
@@ -300,11 +302,17 @@ class _Stream:
         roots, values = np.full(len(k), np.nan), np.full(len(k), np.nan)
         mk, mc = k[match], c[match]
         if len(mk):
-            pos = np.maximum.accumulate(np.where(G > 0, np.arange(width), -1), axis=1)
-            neg = np.maximum.accumulate(np.where(G < 0, np.arange(width), -1), axis=1)
-            prior = np.maximum(mc - 1, 0)
-            lo = np.where(np.sign(G[mk, mc]) > 0, neg[mk, prior], pos[mk, prior])
-            lo = np.where(mc > 0, lo, -1)
+            # the bracket: the last sample of the other sign before the crossing, and the next
+            lo = mc - 1
+            sign = np.sign(G[mk, mc])
+            other = np.sign(G[mk, np.maximum(lo, 0)]) == -sign
+            far = np.flatnonzero((lo >= 0) & ~other)  # insignificant samples in between
+            if len(far):
+                rows = G[mk[far]]
+                before = np.arange(width)[None, :] < mc[far, None]
+                opposite = (np.sign(rows) == -sign[far, None]) & before
+                last = width - 1 - np.argmax(opposite[:, ::-1], axis=1)
+                lo[far] = np.where(opposite.any(axis=1), last, -1)
             t_lo = np.where(lo >= 0, ts[np.maximum(lo, 0)], t_old[0])
             g_lo = np.where(lo >= 0, G[mk, np.maximum(lo, 0)], self.edge_g[mk])
             hi = lo + 1
@@ -316,17 +324,17 @@ class _Stream:
             step = np.maximum(hi, 0) // SUBSAMPLES  # the step each bracket lies in
             arrays = stacked(sol) if self.affine is not None else None
             if arrays is not None:  # the events' own polynomials on each bracket's step
-                kind, _, hs, y_old, coef = arrays
+                form, _, hs, y_old, coef = arrays
                 Rg, g0, Rv, v0 = self.affine
                 gy, gc = _poly(Rg, g0, mk, step, y_old, coef)
 
                 def g(tt, j):
                     s, jj = step[go[j]], go[j]
-                    return rk_rows(kind, tt, t_old[s], hs[s], gy[jj], gc[jj])
+                    return rk_rows(form, tt, t_old[s], hs[s], gy[jj], gc[jj])
 
                 def value(tt):
                     vy, vc = _poly(Rv, v0, mk, step, y_old, coef)
-                    return rk_rows(kind, tt, t_old[step], hs[step], vy, vc)
+                    return rk_rows(form, tt, t_old[step], hs[step], vy, vc)
 
             else:
 
@@ -350,14 +358,8 @@ class _Stream:
             roots[match] = r
             values[match] = value(r)
         self.found.append((k, np.sign(g_c), before_top, roots, values))
-        has_sig = idx[:, -1] >= 0
-        last_i = idx[has_sig, -1]
-        self.prev_g[has_sig] = np.where(
-            last_i >= offset, G[has_sig, np.maximum(last_i - offset, 0)], self.prev_g[has_sig]
-        )
-        self.prev_i = idx[:, -1]
+        self.prev_sign = F[:, -1].copy()
         self.edge_g = G[:, -1].copy()
-        self.seen += width
 
     # -- the end ---------------------------------------------------------------------------
     def finish(self) -> Streamed:

@@ -158,8 +158,8 @@ def check_structure(dae: DAE, roles: Roles) -> None:
     """
     n = dae.n_nodes
     Z = roles.zero_mass
-    touched = (dae.depends_x + dae.depends_v).astype(bool)
-    bare = [i for i in Z if touched[i].nnz == 0]
+    touched = (dae.depends_x + dae.depends_v).astype(bool).tocsr()
+    bare = list(Z[np.diff(touched.indptr)[Z] == 0])
     if bare:
         raise ReductionError(
             f"zero-mass node(s) {quoted(names_of(dae, bare))} have no spring or damper attached, "
