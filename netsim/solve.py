@@ -271,7 +271,7 @@ def _seconds(value, name: str) -> float:
 def _fails(res: Results, method: str, rtol: float, atol: float) -> str:
     """Why a result is not acceptable ('' when it is)."""
     arrays = [res.t, *res.data.values(), *res.energy.values()]
-    if not all(np.all(np.isfinite(a)) for a in arrays):
+    if not np.isfinite(np.concatenate(arrays)).all():  # one pass: thousands of columns
         return "it is not finite"
     if not res.info["energy_checked"]:
         return ""

@@ -486,8 +486,11 @@ def _at_fractions(sol, t_old: np.ndarray, h: np.ndarray, theta: np.ndarray) -> n
         return np.stack([f(t + theta * dt) for f, t, dt in zip(sol.interpolants, t_old, h)], axis=1)
     kind, _, hs, y_old, coef = arrays  # y_old (B, n), coef (B, n, K)
     if kind == "rk":  # y_old + h Q [x, x^2, ...]
-        powers = theta[None, :] ** np.arange(1, coef.shape[2] + 1)[:, None]  # (K, m)
-        out = y_old[:, :, None] + hs[:, None, None] * (coef @ powers)
+        B, n, K = coef.shape
+        powers = theta[None, :] ** np.arange(1, K + 1)[:, None]  # (K, m)
+        out = (coef.reshape(B * n, K) @ powers).reshape(B, n, -1)  # one product, not B
+        out *= hs[:, None, None]
+        out += y_old[:, :, None]
     else:  # DOP853's nested form, as scipy evaluates it
         K = coef.shape[2]
         out = np.zeros((*y_old.shape, len(theta)))
