@@ -199,6 +199,8 @@ def _merge_rebounds(segments, data, t):
     decelerating for good: it separates (its acceleration goes to zero or beyond at the
     switch, as at the opening of a contact, where it never rises *through* zero)."""
     out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    if len(segments) == 1:  # no switches: the run's own rebounds
+        return dict(segments[0][1].rebounds)
     nodes = {n for _, run, _ in segments for n in run.rebounds}
     empty = (np.zeros(0), np.zeros(0))
     for node in nodes:

@@ -183,7 +183,8 @@ def simulate(
     for target in targets:
         Snapshot.check_target(ode, target)
     builtin: list[CrushPeak | Rebound] = [CrushPeak(t) for t in targets]
-    builtin += [Rebound(n) for n in targets if n in masses]
+    is_mass = set(masses)
+    builtin += [Rebound(n) for n in targets if n in is_mass]
     if isinstance(method, str) and method not in METHODS:
         raise NetsimError(f"unknown method '{method}' (choose from {', '.join(METHODS)})")
     for label, tol in (("rtol", rtol), ("atol", atol)):
