@@ -340,7 +340,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def cmd_schema(args: argparse.Namespace) -> int:
-    from netsim.spec import json_schema
+    from netsim.schema import json_schema
 
     print(json.dumps(json_schema(), indent=2))
     return 0

@@ -529,11 +529,32 @@ def cumulative_clip(t: np.ndarray, s: np.ndarray, duration: float) -> float | np
 
     a, b = rows.min(axis=1), rows.max(axis=1)  # above(a) = the record >= duration
     b_holds = above(b) >= duration  # a plateau at the maximum lasting the duration
-    for _ in range(200):  # bisection to the last bit: the time above is piecewise linear
-        mid = 0.5 * (a + b)
-        if np.all((mid == a) | (mid == b)):
+    # bisection to the last bit, of the doubles between a and b (their ordered bit patterns)
+    # rather than of the interval: at most 64 halvings, where halving the interval takes
+    # up to 2,000 near zero (a node the pulse barely reaches)
+    ka, kb = _float_key(a), _float_key(b)
+    while True:
+        mid = (ka >> 1) + (kb >> 1) + (ka & kb & 1)  # (ka + kb) // 2 without overflow
+        if np.all((mid == ka) | (mid == kb)):
             break
-        ok = above(mid) >= duration
-        a, b = np.where(ok, mid, a), np.where(ok, b, mid)
-    out = np.where(b_holds, rows.max(axis=1), a)
+        ok = above(_key_float(mid)) >= duration
+        ka, kb = np.where(ok, mid, ka), np.where(ok, kb, mid)
+    out = np.where(b_holds, rows.max(axis=1), _key_float(ka))
     return float(out[0]) if s.ndim == 1 else out
+
+
+_MAGNITUDE = np.int64(0x7FFF_FFFF_FFFF_FFFF)
+
+
+def _float_key(x: np.ndarray) -> np.ndarray:
+    """int64 keys in the order of the doubles ``x`` (-0.0 and 0.0 alike, the key 0): the
+    magnitude's bits, negated for a negative number."""
+    bits = np.ascontiguousarray(x, dtype=np.float64).view(np.int64)
+    magnitude = bits & _MAGNITUDE
+    return np.where(bits < 0, -magnitude, magnitude)
+
+
+def _key_float(key: np.ndarray) -> np.ndarray:
+    """The doubles of :func:`_float_key`'s keys (the key 0: 0.0)."""
+    bits = np.where(key < 0, (-key) | ~_MAGNITUDE, key)
+    return bits.astype(np.int64).view(np.float64)
