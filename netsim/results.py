@@ -521,10 +521,14 @@ def cumulative_clip(t: np.ndarray, s: np.ndarray, duration: float) -> float | np
     )
     flat = hi == lo
     span = np.where(flat, 1.0, hi - lo)
+    frac = np.empty_like(hi)  # one buffer for every evaluation: ~64 of them, each (k, n)
 
     def above(level: np.ndarray) -> np.ndarray:  # time with s >= level, per signal: decreasing
         level = level[:, None]
-        frac = np.where(flat, lo >= level, np.clip((hi - level) / span, 0.0, 1.0))
+        np.subtract(hi, level, out=frac)
+        np.divide(frac, span, out=frac)
+        np.clip(frac, 0.0, 1.0, out=frac)
+        np.copyto(frac, lo >= level, where=flat)  # a flat piece: all or nothing
         return frac @ dt
 
     a, b = rows.min(axis=1), rows.max(axis=1)  # above(a) = the record >= duration

@@ -1,0 +1,90 @@
+"""The parts of a short ``netsim simulate`` outside the solve: what it imports, the 3 ms clip of
+every mass at once, the summary's figures and the CSV it writes."""
+
+from __future__ import annotations
+
+import csv
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import netsim
+from netsim.events import CrushHistory
+from netsim.results import cumulative_clip
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _modules(code: str) -> set[str]:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    run = [sys.executable, "-c", f"{code}\nimport sys\nprint(' '.join(sys.modules))"]
+    out = subprocess.run(run, capture_output=True, text=True, env=env, check=True)
+    return set(out.stdout.split())
+
+
+def test_the_command_line_imports_only_what_a_command_needs():
+    loaded = _modules("import netsim.cli; netsim.cli.build_parser()")
+    for module in ("netsim.linearization", "netsim.sweeps", "netsim.closed_forms",
+                   "netsim._version", "netsim.schema", "pydantic"):  # fmt: skip
+        assert module not in loaded, module
+    # ... and the package's names still come on first use, functions (not their modules)
+    assert callable(netsim.reduce) and callable(netsim.assemble) and callable(netsim.linearize)
+    assert netsim.__version__ and netsim.closed_forms.__name__ == "netsim.closed_forms"
+    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
+        netsim.nothing  # noqa: B018
+
+
+def test_version_option_prints_the_installed_version(capsys):
+    from netsim.cli import main
+
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out == f"netsim {netsim.__version__}\n"
+
+
+def test_the_clip_of_a_signal_that_barely_rises_is_found_to_the_last_bit():
+    """The level exceeded for the duration is 1e-300 (the plateau's): halving the interval
+    [-1, 1] reached only 2^-200 in its 200 steps, and gave 0; the doubles' bisection finds it."""
+    t = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
+    s = np.array([-1.0, 1e-300, 1e-300, 1.0, 1e-300])  # the plateau, then a peak
+    # at 1e-300 and above: the plateau (1 s) and the peak's two sides (1 s each); above any
+    # higher level, the peak's sides alone (2 s at most)
+    assert cumulative_clip(t, s, 2.5) == 1e-300
+    many = cumulative_clip(t, np.array([s, 2 * s, -s]), 2.5)
+    assert many[0] == 1e-300 and many[1] == 2e-300
+    assert many[2] == pytest.approx(cumulative_clip(t, -s, 2.5), rel=1e-14)
+
+
+def _chain(n: int = 30):
+    net = netsim.Network("chain").fixed("wall")
+    for i in range(1, n + 1):
+        net.mass(f"n{i}", 1.0, v0=1.0).spring(f"k{i}", f"n{i}", "wall" if i == 1 else f"n{i - 1}",
+                                              1e4)  # fmt: skip
+    return netsim.simulate(net, 0.2, dt=1e-3)
+
+
+def test_the_csv_is_what_csv_writer_writes(tmp_path):
+    res = _chain()
+    res.data["n1.x"] = res.data["n1.x"].copy()
+    res.data["n1.x"][:4] = [np.nan, np.inf, -0.0, 1e-310]  # every spelling repr has
+    ours = tmp_path / "ours.csv"
+    res.to_csv(ours)
+    reference = tmp_path / "reference.csv"
+    with open(reference, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(res.names)
+        for row in zip(*(res[n] for n in res.names)):
+            w.writerow([repr(float(v)) for v in row])
+    assert ours.read_bytes() == reference.read_bytes()
+
+
+def test_the_largest_crush_is_found_once_and_again_for_a_new_history():
+    res = _chain(3)
+    first = res.max_crush("n1")
+    assert res.max_crush_at_end("n1") is False and res.rebound("n1") == res.rebound("n1")
+    h = res.crush["n1"]
+    res.crush["n1"] = CrushHistory("n1", h.peak_times, h.peak_values * 2, h.start, h.end)
+    assert res.max_crush("n1") == (2 * first[0], first[1])
