@@ -234,11 +234,13 @@ def summary(name: str, net, res) -> str:
     def num(value: float, fmt: str, scale: float = 1.0) -> str:
         return "-" if math.isnan(value) else format(value * scale, fmt)
 
-    # masses first, then the elements whose deflection was asked for (simulate.max_crush)
-    for m in sorted(res.crush, key=lambda target: target not in res.masses):
+    # masses first, then the elements whose deflection was asked for (simulate.max_crush); a
+    # set: a list's lookups made the table of 10,000 masses take seconds
+    masses = set(res.masses)
+    for m in sorted(res.crush, key=lambda target: target not in masses):
         C, t_m = res.max_crush(m)
         P, t_p = res.first_peak(m)
-        v_r, t_r = res.rebound(m) if m in res.masses else (math.nan, math.nan)
+        v_r, t_r = res.rebound(m) if m in masses else (math.nan, math.nan)
         lines.append(
             f"{m:<12}{C:>15.6f}{t_m * 1e3:>10.2f}{num(P, '.6f'):>16}{num(t_p, '.2f', 1e3):>10}"
             f"{num(v_r, '.4f'):>17}{num(t_r, '.2f', 1e3):>10}"

@@ -443,7 +443,8 @@ class Results:
             return None if not np.isfinite(v) else float(v)
 
         out: dict[str, dict[str, float | None]] = {}
-        clips = self.clips([m for m in self.crush if m in self.masses])
+        masses = set(self.masses)  # looked up per target: a list's lookups are O(n^2)
+        clips = self.clips([m for m in self.crush if m in masses])
         for target in self.crush:
             C, t_m = self.max_crush(target)
             P, t_p = self.first_peak(target)
@@ -454,7 +455,7 @@ class Results:
                 "first_peak": num(P),
                 "t_first_peak": num(t_p),
             }
-            if target in self.masses:
+            if target in masses:
                 v_r, t_r = self.rebound(target)
                 d, t_d = self.peak_decel(target)
                 row.update(

@@ -7,6 +7,7 @@ import csv
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -88,3 +89,47 @@ def test_the_largest_crush_is_found_once_and_again_for_a_new_history():
     h = res.crush["n1"]
     res.crush["n1"] = CrushHistory("n1", h.peak_times, h.peak_values * 2, h.start, h.end)
     assert res.max_crush("n1") == (2 * first[0], first[1])
+
+
+def _many_masses(n: int):
+    """A Results of ``n`` masses (a short record each) and the network summary() asks."""
+    from types import SimpleNamespace
+
+    from netsim.results import Results
+
+    t = np.linspace(0.0, 0.01, 11)
+    names = [f"m{i}" for i in range(n)]
+    wave = np.sin(300 * t)
+    res = Results(
+        t=t,
+        data={f"{m}.a": -wave for m in names},
+        energy={k: np.ones(len(t)) for k in ("balance", "kinetic", "stored", "source_work",
+                                              "dissipated")},  # fmt: skip
+        masses=names,
+        crush={m: CrushHistory(m, np.array([5e-3]), np.array([1.0]), (0.0, 0.0), (0.01, 0.5))
+               for m in names},  # fmt: skip
+        rebounds={m: (np.array([6e-3]), np.array([-0.3])) for m in names},
+    )
+    node = SimpleNamespace(prescribed=None)
+    return res, SimpleNamespace(nodes={m: node for m in names}, elements={})
+
+
+def test_the_summary_of_many_masses_costs_in_proportion():
+    """The summary looked each target up in the list of masses: O(n^2), seconds at 10,000
+    masses; a set makes it O(n): ten times the masses, about ten times the time."""
+    from netsim.cli import summary
+
+    small, large = _many_masses(1000), _many_masses(10000)
+    text = summary("many", large[1], large[0])
+    assert text.count("\nm9999 ") == 2  # its crush row and its deceleration row
+
+    def best(case) -> float:
+        times = []
+        for _ in range(3):
+            start = time.process_time()
+            summary("many", case[1], case[0])
+            times.append(time.process_time() - start)
+        return min(times)
+
+    ratio = best(large) / max(best(small), 1e-6)
+    assert ratio < 25, ratio  # linear: 10; quadratic: 100
