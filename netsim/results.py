@@ -534,20 +534,43 @@ def cumulative_clip(t: np.ndarray, s: np.ndarray, duration: float) -> float | np
 
     a, b = rows.min(axis=1), rows.max(axis=1)  # above(a) = the record >= duration
     b_holds = above(b) >= duration  # a plateau at the maximum lasting the duration
-    # bisection to the last bit, of the doubles between a and b (their ordered bit patterns)
-    # rather than of the interval: at most 64 halvings, where halving the interval takes
-    # up to 2,000 near zero (a node the pulse barely reaches)
-    ka, kb = _float_key(a), _float_key(b)
+    # The time above is linear between consecutive sample values (the knots) and jumps at
+    # a flat piece's: find the knots the level lies between (a binary search, ~log2 n steps),
+    # then the level on that line, then the last bit by bisecting the doubles' bit patterns
+    # (their order) from a few ulps either side; about 20 evaluations where bisecting the
+    # whole range took 64 (and halving the interval, up to 2,000 near zero).
+    pick = np.arange(len(rows))
+    knots = np.sort(rows, axis=1)
+    i, j = np.zeros(len(rows), dtype=np.int64), np.full(len(rows), rows.shape[1] - 1)
+    while np.any(j - i > 1):  # above(knots[i]) >= duration > above(knots[j])
+        m = (i + j) // 2
+        ok = above(knots[pick, m]) >= duration
+        i, j = np.where(ok, m, i), np.where(ok, j, m)
+    v_lo, v_hi = knots[pick, i], knots[pick, j]
+    with np.errstate(all="ignore"):  # degenerate rows (constant, nan) fall back below
+        p1, p2 = v_lo + (v_hi - v_lo) / 3, v_lo + (v_hi - v_lo) * (2 / 3)
+        t1, t2 = above(p1), above(p2)
+        guess = p1 + (duration - t1) * (p2 - p1) / (t2 - t1)
+    guess = np.clip(np.where(np.isfinite(guess), guess, v_lo), v_lo, v_hi)
+    k_lo, k_hi, k_guess = _float_key(v_lo), _float_key(v_hi), _float_key(guess)
+    ka = np.maximum(k_guess - _ULPS, k_lo)
+    kb = np.minimum(k_guess + _ULPS, k_hi)
+    held = above(_key_float(ka)) >= duration
+    missed = above(_key_float(kb)) < duration
+    ka = np.where(held, ka, k_lo)  # the line missed (rounding, a jump): the knots' interval
+    kb = np.where(missed, kb, k_hi)
     while True:
         mid = (ka >> 1) + (kb >> 1) + (ka & kb & 1)  # (ka + kb) // 2 without overflow
         if np.all((mid == ka) | (mid == kb)):
             break
         ok = above(_key_float(mid)) >= duration
         ka, kb = np.where(ok, mid, ka), np.where(ok, kb, mid)
-    out = np.where(b_holds, rows.max(axis=1), _key_float(ka))
+    out = np.where(b_holds, b, _key_float(ka))
+    out[np.isnan(a)] = np.nan
     return float(out[0]) if s.ndim == 1 else out
 
 
+_ULPS = 1024  # the window around the line's level, in doubles: its rounding is a few of them
 _MAGNITUDE = np.int64(0x7FFF_FFFF_FFFF_FFFF)
 
 
