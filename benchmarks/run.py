@@ -107,6 +107,17 @@ def process(cmd: list[str], repeat: int) -> tuple[float, float]:
     return best, peak
 
 
+def compile_bytecode() -> None:
+    """Byte-compile netsim and the baselines' modules, as an install does (pip compiles what
+    it installs; a checkout's first import writes ``__pycache__``): with
+    PYTHONDONTWRITEBYTECODE set, as in some containers, every process would compile netsim's
+    13,000 lines again (0.1 s of a short run) where numpy's and scipy's were compiled once."""
+    import compileall
+
+    for folder in (ROOT / "netsim", HERE):
+        compileall.compile_dir(str(folder), quiet=1)
+
+
 def in_process(fn, repeat: int) -> float:
     """Best wall time [s] of ``fn()`` over ``repeat`` calls."""
     best = math.inf
@@ -304,6 +315,7 @@ def main(argv: list[str] | None = None) -> None:
     if skip - set(PARTS):
         ap.error(f"--skip: unknown part(s) {', '.join(sorted(skip - set(PARTS)))}")
     repeat = args.repeat or (1 if args.quick else 3)
+    compile_bytecode()
     masses = [20] if args.quick else [1_000, 10_000]
     sizes = [1_000, 3_000] if args.quick else [10_000, 100_000, 1_000_000]
     table = Table()
