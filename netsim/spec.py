@@ -1,4 +1,8 @@
-"""Model files: pydantic models of the YAML format, the one place defaults live.
+"""Model files: reading, validating and building them.
+
+The format's pydantic models are in :mod:`netsim.schema`; the usual file is validated to the
+same values without pydantic by :mod:`netsim.plainspec`.  Defaults live in the element registry
+and in :data:`netsim.plainspec.SIMULATE_DEFAULTS`.
 
 A model file::
 
