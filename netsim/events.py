@@ -70,6 +70,20 @@ class CrushHistory:
         The largest of the peaks and the two ends; peaks equal to ``TIE`` of the crush scale
         (an undamped oscillation repeats its peak) count as one, the first.
         """
+        # on Python floats: a handful of values, asked of every mass (numpy's calls cost ten
+        # times the arithmetic); the same operations, so the same result
+        values = [self.start[1], *np.asarray(self.peak_values).tolist(), self.end[1]]
+        scale = max(max(map(abs, values)), 1e-300)
+        threshold = max(values) - TIE * scale
+        k = next((i for i, v in enumerate(values) if v >= threshold), None)
+        if k is None or any(v != v for v in values):  # nan, inf - inf: numpy's answer, as ever
+            return self._largest_numpy()
+        time = self.start[0] if k == 0 else self.end[0] if k == len(values) - 1 else None
+        if time is None:
+            time = self.peak_times[k - 1]
+        return float(values[k]), float(time), k == len(values) - 1 and k > 0
+
+    def _largest_numpy(self) -> tuple[float, float, bool]:
         values = np.concatenate([[self.start[1]], self.peak_values, [self.end[1]]])
         times = np.concatenate([[self.start[0]], self.peak_times, [self.end[0]]])
         scale = max(float(np.max(np.abs(values))), 1e-300)

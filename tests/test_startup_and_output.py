@@ -133,3 +133,33 @@ def test_the_summary_of_many_masses_costs_in_proportion():
 
     ratio = best(large) / max(best(small), 1e-6)
     assert ratio < 25, ratio  # linear: 10; quadratic: 100
+
+
+def _largest_reference(h: CrushHistory):
+    """The rule of CrushHistory.largest, on numpy arrays: the first of the values within TIE
+    of the scale of the largest, among the start, the peaks and the end."""
+    from netsim.events import TIE
+
+    values = np.concatenate([[h.start[1]], h.peak_values, [h.end[1]]])
+    times = np.concatenate([[h.start[0]], h.peak_times, [h.end[0]]])
+    scale = max(float(np.max(np.abs(values))), 1e-300)
+    k = int(np.flatnonzero(values >= float(np.max(values)) - TIE * scale)[0])
+    return float(values[k]), float(times[k]), k == len(values) - 1 and k > 0
+
+
+def test_the_largest_crush_on_python_floats_is_numpys():
+    rng = np.random.default_rng(7)
+    pool = [0.0, -0.0, 1.0, 1.0 + 1e-10, 1.0 - 1e-10, 2.0, -3.0, 1e-300, 5e-324, np.inf, -np.inf,
+            np.nan]  # fmt: skip
+    for _ in range(3000):
+        n = int(rng.integers(0, 5))
+        peaks = rng.choice(pool, size=n) * rng.choice([1.0, 1e-12, 1e12])
+        start, end = (0.0, float(rng.choice(pool[:4]))), (1.0, float(rng.choice(pool[:6])))
+        h = CrushHistory("x", np.sort(rng.uniform(0, 1, n)), peaks, start, end)
+        try:
+            expected = repr(_largest_reference(h))
+        except IndexError:  # nan: no value is within TIE of the largest
+            with pytest.raises(IndexError):
+                h.largest()
+            continue
+        assert repr(h.largest()) == expected, h
