@@ -16,6 +16,7 @@ Defaults live in the element registry and in :data:`SIMULATE_DEFAULTS` (which
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from collections.abc import Callable
@@ -47,17 +48,19 @@ class _Decline(Exception):
 class Plain:
     """The field values of one validated mapping as attributes, as its pydantic model holds
     them.  ``model_dump`` has pydantic (imported then) validate and dump the same input, so it
-    gives what the pydantic model would."""
+    gives what the pydantic model would.  Nodes and elements (a big model's million) are
+    :func:`_slotted` subclasses: a few slots, no ``__dict__``."""
 
-    def __init__(self, model: Callable[[], Any], given: dict[str, Any], values: dict) -> None:
-        self.__dict__.update(values)
-        self._model, self._given = model, given
+    __slots__ = ("_model", "_given")
+    _fields: tuple[str, ...] = ()
 
     def model_dump(self, **options: Any) -> dict[str, Any]:
         return self._model().model_validate(self._given).model_dump(**options)
 
     def fields(self) -> dict[str, Any]:
-        return {k: v for k, v in vars(self).items() if not k.startswith("_")}
+        if self._fields:
+            return {k: getattr(self, k) for k in self._fields}
+        return dict(vars(self))
 
     def __eq__(self, other: object) -> bool:
         # equal to a Plain, or to a pydantic model, of the same field values
@@ -75,8 +78,36 @@ class Plain:
     __hash__ = None  # type: ignore[assignment]  (mutable, as pydantic's models)
 
     def __repr__(self) -> str:
-        fields = ", ".join(f"{k}={v!r}" for k, v in vars(self).items() if not k.startswith("_"))
+        fields = ", ".join(f"{k}={v!r}" for k, v in self.fields().items())
         return f"Plain({fields})"
+
+
+class _Open(Plain):
+    """A Plain with a ``__dict__``: the model file's and its ``simulate`` section's."""
+
+    def __init__(self, model: Callable[[], Any], given: dict[str, Any], values: dict) -> None:
+        self._model, self._given = model, given
+        self.__dict__.update(values)
+
+
+@functools.cache
+def _slotted(fields: tuple[str, ...]) -> type[Plain]:
+    """A Plain of ``fields`` in slots, made by ``make(model, given, values in field order)``."""
+    cls = type("Plain", (Plain,), {"__slots__": fields, "_fields": fields})
+    setters = tuple(getattr(cls, f).__set__ for f in fields)
+
+    def make(model: Callable[[], Any], given: dict[str, Any], values: list) -> Plain:
+        obj = object.__new__(cls)
+        obj._model, obj._given = model, given
+        for put, value in zip(setters, values):
+            put(obj, value)
+        return obj
+
+    cls.make = staticmethod(make)
+    return cls
+
+
+_NODE = _slotted(("mass", "fixed", "x0", "v0", "prescribed"))
 
 
 def plain_spec(data: Any) -> Plain | None:
@@ -110,7 +141,7 @@ def _model(data: Any) -> Plain:
         "fitted": fitted,
     }
     used = {el.type for el in values["elements"].values()}
-    return Plain(lambda: _schema().model_spec_class(used), data, values)
+    return _Open(lambda: _schema().model_spec_class(used), data, values)
 
 
 def _schema():
@@ -150,14 +181,13 @@ def _node(given: Any) -> Plain:
     fixed = given.get("fixed", False)
     if type(fixed) is not bool:
         raise _Decline
-    values = {
-        "mass": _optional(given, "mass"),
-        "fixed": fixed,
-        "x0": _optional(given, "x0"),
-        "v0": _optional(given, "v0"),
-        "prescribed": None,
-    }
-    return Plain(lambda: _schema().NodeSpec, given, values)
+    values = [_optional(given, "mass"), fixed, _optional(given, "x0"), _optional(given, "v0"),
+              None]  # fmt: skip
+    return _NODE.make(_node_model, given, values)
+
+
+def _node_model() -> Any:
+    return _schema().NodeSpec
 
 
 def _elements(given: dict[str, Any]) -> dict[str, Plain]:
@@ -170,40 +200,45 @@ def _elements(given: dict[str, Any]) -> dict[str, Plain]:
         kind = kinds.get(type_name) if type(type_name) is str else None
         if kind is None:
             kind = kinds[type_name] = _kind(type_name)
-        allowed, ports, quantities, model = kind
+        allowed, ports, quantities, model, make = kind
         if not el.keys() <= allowed:
             raise _Decline
-        values = {"type": type_name}
-        for port, field in ports:
+        values = [type_name]
+        for port in ports:
             node = el.get(port)
             if type(node) is not str:
                 raise _Decline
-            values[field] = node
+            values.append(node)
         for param, default in quantities:
             value = el.get(param)
             if value is None:
                 if default is None or param in el:  # missing and required, or given as null
                     raise _Decline
-                values[param] = default
+                values.append(default)
             else:
-                values[param] = _quantity(value)
-        out[name] = Plain(model, el, values)
+                values.append(_quantity(value))
+        out[name] = make(model, el, values)
     return out
 
 
 def _kind(type_name: Any) -> tuple:
-    """(keys allowed, (port, field) pairs, (parameter, default) pairs, the pydantic model) of
-    elements of ``type_name``; an unknown type, or one with a curve or a time function, is
+    """(keys allowed, ports, (parameter, default) pairs, the pydantic model, the maker of its
+    Plain) of elements of ``type_name``; an unknown type, or one with a curve or a time function, is
     pydantic's to read."""
     from netsim.spec import _port_field
 
     cls = element_types().get(type_name) if type(type_name) is str else None
     if cls is None or any(p.kind in ("curve", "function") for p in cls.parameters):
         raise _Decline
-    ports = tuple((port, _port_field(port)) for port in cls.ports)
     quantities = tuple((p.name, p.default) for p in cls.parameters)
     allowed = frozenset(("type", *cls.ports, *(p.name for p in cls.parameters)))
-    return allowed, ports, quantities, lambda: _schema()._spec_model(type_name, cls)
+    fields = ("type", *map(_port_field, cls.ports), *(p.name for p in cls.parameters))
+    model = functools.partial(_element_model, type_name, cls)
+    return allowed, cls.ports, quantities, model, _slotted(fields).make
+
+
+def _element_model(type_name: str, cls: type) -> Any:
+    return _schema()._spec_model(type_name, cls)
 
 
 def _simulate(given: Any) -> Plain:
@@ -225,7 +260,7 @@ def _simulate(given: Any) -> Plain:
         "atol": _tolerance(given.get("atol", SIMULATE_DEFAULTS["atol"])),
         "max_crush": max_crush,
     }
-    return Plain(lambda: _schema().SimulateSpec, given, values)
+    return _Open(lambda: _schema().SimulateSpec, given, values)
 
 
 def _tolerance(value: Any) -> float:
