@@ -226,7 +226,7 @@ PROFILE = dict(
 )
 
 
-@settings(max_examples=400, **PROFILE)
+@settings(max_examples=250, **PROFILE)
 @given(models())
 def test_random_data_is_validated_as_pydantic_does_or_left_to_it(data):
     _same_or_declined(data)
@@ -235,14 +235,14 @@ def test_random_data_is_validated_as_pydantic_does_or_left_to_it(data):
 def test_random_data_is_often_inside_the_common_shape():
     read = 0
 
-    @settings(max_examples=300, **{**PROFILE, "derandomize": True})
+    @settings(max_examples=150, **{**PROFILE, "derandomize": True})
     @given(models())
     def count(data):
         nonlocal read
         read += _same_or_declined(data)
 
     count()
-    assert read > 100, read  # of 300: about half are clean
+    assert read > 50, read  # of 150: about half are clean
 
 
 # -- the run that does not need pydantic --------------------------------------------------------

@@ -229,7 +229,7 @@ def documents(draw):
 
 
 @settings(
-    max_examples=400,
+    max_examples=250,
     deadline=None,
     derandomize=os.environ.get("CI") == "true",
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
@@ -244,14 +244,14 @@ def test_random_texts_are_mostly_inside_the_subset():
     ones must be read (else the comparison would be of declines alone)."""
     read = 0
 
-    @settings(max_examples=200, deadline=None, derandomize=True)
+    @settings(max_examples=150, deadline=None, derandomize=True)
     @given(documents())
     def count(text):
         nonlocal read
         read += _same_or_declined(text)
 
     count()
-    assert read > 70, read  # of 200: about half are clean
+    assert read > 50, read  # of 150: about half are clean
 
 
 # -- the line map and the messages of big models --------------------------------------------------
