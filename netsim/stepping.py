@@ -8,9 +8,9 @@ only, ``s' = J s + b`` one sparse product, and the steps' interpolants are used 
 about ``BLOCK_VALUES`` numbers, then dropped:
 
 * the output states are interpolated at the output times, as solve_ivp's ``t_eval`` does;
-* the dissipated energy and the sources' work are integrated over each step by Gauss-Legendre
-  quadrature (4 points) of the powers along the interpolant, so the energy balance checks the
-  motion the stepper produced;
+* the dissipated energy and the sources' work are integrated over each step by Boole's rule
+  on the powers at the event samples (see ``NODES``), so the energy balance checks the motion
+  the stepper produced;
 * the crush peaks and rebounds are sampled ``SUBSAMPLES`` times a step and refined in the
   block by the Illinois method, between the two samples where the sign changes.
 
@@ -39,8 +39,18 @@ EXPLICIT = ("RK45", "RK23", "DOP853")
 SUBSAMPLES = 4  # event samples per step (the last the step's end)
 BLOCK_VALUES = 1_000_000  # numbers of step interpolants used at once
 ROUND_OFF = 1e-13  # relative round-off of an event function from an interpolant
-_X, _W = np.polynomial.legendre.leggauss(4)
-GAUSS_THETA, GAUSS_WEIGHT = (_X + 1) / 2, _W / 2  # on [0, 1]
+# The powers are integrated on the event samples themselves, at 0, 1/4, ... 1 of each step:
+# over a step by Boole's rule (the quartic through them, exact to degree 5), up to an output
+# instant u of its step by the integral of that quartic from 0 to u (Boole's at u = 1).
+NODES = np.linspace(0.0, 1.0, SUBSAMPLES + 1)
+_TO_COEF = np.linalg.inv(np.vander(NODES, increasing=True))  # samples -> monomial coefficients
+
+
+def integral_weights(u: np.ndarray) -> np.ndarray:
+    """Weights (len(u), SUBSAMPLES + 1) of the samples at ``NODES`` that give the integral
+    over [0, u] of the polynomial through them (times the step's length)."""
+    m = np.arange(1, SUBSAMPLES + 2)
+    return (np.asarray(u, dtype=float)[:, None] ** m / m) @ _TO_COEF
 
 
 @dataclass
@@ -169,6 +179,7 @@ class _Stream:
             self.out_Y.append(y0[:, None].copy())
         self.t_last = t0
         self.y_last = y0[: ode.n_motion].copy()
+        self.P_last = self._powers(np.array([t0]), self.y_last[:, None])[:, 0]  # [W]
 
     def add(self, interp, t_old: float, t_new: float, y_new: np.ndarray) -> None:
         self.steps.append((interp, t_old, t_new, y_new.copy()))
@@ -189,9 +200,19 @@ class _Stream:
         y_new = np.stack([s[3] for s in steps])  # (B, n)
         sol = _Padded(OdeSolution(np.concatenate([[t_old[0]], t_new]), interps), self.size)
         h = t_new - t_old
-        E_start = self._energies(sol, t_old, h)  # energies at each step's start (B, 2)
-        self._outputs(sol, t_old, t_new, h, y_new, E_start)
-        self._detect(sol, t_old, t_new, h, y_new)
+        frac = NODES[1:-1]
+        inner = _at_fractions(sol, t_old, h, frac)  # (n, B, SUBSAMPLES - 1)
+        S = np.concatenate([inner, y_new.T[:, :, None]], axis=2).reshape(len(y_new[0]), -1)
+        ts = np.hstack([t_old[:, None] + frac[None, :] * h[:, None], t_new[:, None]]).ravel()
+        P = self._powers(ts, S).reshape(2, len(h), SUBSAMPLES)
+        # the powers at every node of each step (its start: the previous step's end)
+        P = np.concatenate(
+            [np.hstack([self.P_last[:, None], P[:, :-1, -1]])[:, :, None], P], axis=2
+        )
+        self.P_last = P[:, -1, -1].copy()
+        E_start = self._energies(P, h)
+        self._outputs(sol, t_old, t_new, h, y_new, E_start, P)
+        self._detect(sol, ts, S, t_old, h)
         self.t_last, self.y_last = float(t_new[-1]), y_new[-1]
 
     def _full(self, S: np.ndarray) -> np.ndarray:
@@ -209,20 +230,18 @@ class _Stream:
             return np.vstack(ode.dae.powers(x, v, np.zeros((0, S.shape[1])), t))
         return ode.derivatives(t, self._full(S))[ode.layout.energies]
 
-    def _energies(self, sol, t_old: np.ndarray, h: np.ndarray) -> np.ndarray:
-        """Energies [J] at the start of each step of the block; advances ``self.E``."""
-        S = _at_fractions(sol, t_old, h, GAUSS_THETA)  # (n, B, 4)
-        tq = (t_old[:, None] + GAUSS_THETA[None, :] * h[:, None]).ravel()
-        P = self._powers(tq, S.reshape(S.shape[0], -1)).reshape(2, len(h), -1)
-        gained = (P * GAUSS_WEIGHT).sum(axis=2) * h  # (2, B)
+    def _energies(self, P: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """Energies [J] at the start of each step of the block, from the powers [W] at the
+        steps' nodes ``P`` (2, B, SUBSAMPLES + 1); advances ``self.E``."""
+        gained = (P @ integral_weights(np.ones(1))[0]) * h  # (2, B)
         ends = self.E[:, None] + np.cumsum(gained, axis=1)
         starts = np.hstack([self.E[:, None], ends[:, :-1]])
         self.E = ends[:, -1].copy()
         return starts.T
 
-    def _outputs(self, sol, t_old, t_new, h, y_new, E_start) -> None:
+    def _outputs(self, sol, t_old, t_new, h, y_new, E_start, P) -> None:
         """The output states in the block: at the requested times (interpolated, energies to
-        the instant by quadrature), or at every step's end."""
+        the instant by the integral of the powers' quartic), or at every step's end."""
         n = self.ode.n_motion
         if self.t_out is None:
             Y = np.empty((self.size, len(t_new)))
@@ -236,25 +255,18 @@ class _Stream:
         if not len(tt):
             return
         step = np.minimum(np.searchsorted(t_new, tt, side="left"), len(t_new) - 1)
-        S = sol.sol(tt)  # (n, k)
         u = (tt - t_old[step]) / h[step]  # the fraction of its step each output time is at
-        tq = (t_old[step, None] + u[:, None] * GAUSS_THETA[None, :] * h[step, None]).ravel()
-        Sq = sol.sol(tq)
-        P = self._powers(tq, Sq).reshape(2, len(tt), -1)
-        partial = (P * GAUSS_WEIGHT).sum(axis=2) * (u * h[step])
+        partial = np.einsum("ekj,kj->ek", P[:, step, :], integral_weights(u)) * h[step]
         Y = np.empty((self.size, len(tt)))
-        Y[:n] = S
+        Y[:n] = sol.sol(tt)
         Y[n:] = E_start[step].T + partial
         self.out_t.append(tt)
         self.out_Y.append(Y)
 
-    def _detect(self, sol, t_old, t_new, h, y_new) -> None:
-        """Sign changes of the events on the block's samples, refined where they match the
-        event's direction; plateaus' largest |g| kept for the final floor."""
-        frac = np.arange(1, SUBSAMPLES) / SUBSAMPLES
-        inner = _at_fractions(sol, t_old, h, frac)  # (n, B, SUBSAMPLES - 1)
-        S = np.concatenate([inner, y_new.T[:, :, None]], axis=2).reshape(len(y_new[0]), -1)
-        ts = np.hstack([t_old[:, None] + frac[None, :] * h[:, None], t_new[:, None]]).ravel()
+    def _detect(self, sol, ts, S, t_old, h) -> None:
+        """Sign changes of the events on the block's samples (motion states S at instants
+        ts), refined where they match the event's direction; plateaus' largest |g| kept for the
+        final floor."""
         if self.affine is not None and stacked(sol) is not None:
             Rg, g0 = self.affine[:2]
             G = Rg @ S + g0[:, None]
