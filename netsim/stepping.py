@@ -439,8 +439,9 @@ def _kept(found: list[tuple], carry: np.ndarray, floor: np.ndarray, n_ev: int):
     ev, rank = p_event[a[change]], p_rank[a[change]]
     pick = lead[ev] + rank
     real = np.isfinite(roots[pick])  # in the event's direction
-    ev, pick = ev[real], pick[real]
-    return [(roots[pick[ev == e]], values[pick[ev == e]]) for e in range(n_ev)]
+    ev, pick = ev[real], pick[real]  # grouped by event, in time order within each
+    bounds = np.cumsum(np.bincount(ev, minlength=n_ev))[:-1]
+    return list(zip(np.split(roots[pick], bounds), np.split(values[pick], bounds)))
 
 
 def _affine(table):
