@@ -64,8 +64,12 @@ def rows_of(ode_solution, rows: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 
 def rk_rows(kind: str, t, t_old, h, y_old, c) -> np.ndarray:
-    """An explicit Runge-Kutta interpolant at points ``t`` of steps (``t_old``, ``h``), each
-    point with its row's ``y_old`` and coefficients ``c`` (m, k), as scipy evaluates it."""
+    """An interpolant at points ``t`` of steps (``t_old``, ``h``), each point with its row's
+    ``y_old`` and coefficients ``c`` (m, k), as scipy evaluates it.  For BDF ("bdf"), ``t_old``
+    and ``h`` are each point's step's shifts and denominators (m, k), ``y_old`` the base."""
+    if kind == "bdf":  # base + D [p_1, p_2, ...], p_j = prod_{i<=j} (t - shift_i) / denom_i
+        p = np.cumprod((np.asarray(t, dtype=float)[:, None] - t_old) / h, axis=1)
+        return y_old + np.sum(c * p, axis=1)
     x = (t - t_old) / h
     if kind == "rk":  # y_old + h Q [x, x^2, ...]
         powers = np.cumprod(np.repeat(np.atleast_1d(x)[:, None], c.shape[1], axis=1), axis=1)
@@ -77,26 +81,31 @@ def rk_rows(kind: str, t, t_old, h, y_old, c) -> np.ndarray:
 
 
 def stacked(ode_solution):
-    """The step interpolants of an explicit Runge-Kutta run stacked into arrays (once per
-    OdeSolution): ("rk" or "dop853", t_old, h, y_old (steps, n), coefficients (steps, n, k));
-    None for other interpolants."""
+    """The step interpolants of an explicit Runge-Kutta or a BDF run stacked into arrays (once
+    per OdeSolution): ("rk" or "dop853", t_old, h, y_old (steps, n), coefficients (steps, n,
+    k)), or ("bdf", shifts (steps, k), denominators (steps, k), base (steps, n), coefficients
+    (steps, n, k)) with k the highest order, lower orders padded with zero coefficients (see
+    :func:`rk_rows`); None for other interpolants."""
     cached = getattr(ode_solution, "_netsim_stacked", False)
     if cached is not False:
         return cached
+    from scipy.integrate._ivp.bdf import BdfDenseOutput
     from scipy.integrate._ivp.rk import Dop853DenseOutput, RkDenseOutput
 
     interps = ode_solution.interpolants
     kinds = {type(f) for f in interps}
     out = None
-    explicit = kinds in ({RkDenseOutput}, {Dop853DenseOutput})
+    explicit = kinds in ({RkDenseOutput}, {Dop853DenseOutput}, {BdfDenseOutput})
     # the states and up to 7 coefficients a step, copied: only while that stays small
-    small = explicit and len(interps) * len(interps[0].y_old) * 8 <= STACK_VALUES
+    small = explicit and len(interps) * interps[0](interps[0].t).size * 8 <= STACK_VALUES
     if not small:
         pass  # implicit interpolants, or too many to copy: the caller goes step by step
     elif kinds == {RkDenseOutput}:
         out = ("rk", *_arrays(interps), np.stack([f.Q for f in interps]))
     elif kinds == {Dop853DenseOutput}:
         out = ("dop853", *_arrays(interps), np.stack([np.stack(f.F, axis=1) for f in interps]))
+    else:
+        out = _bdf_arrays(interps)
     ode_solution._netsim_stacked = out
     return out
 
@@ -107,3 +116,14 @@ def _arrays(interps) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         np.array([f.h for f in interps]),
         np.stack([f.y_old for f in interps]),
     )
+
+
+def _bdf_arrays(interps) -> tuple:
+    k = max(f.order for f in interps)
+    B, n = len(interps), interps[0].D.shape[1]
+    shift, denom = np.zeros((B, k)), np.ones((B, k))
+    coef = np.zeros((B, n, k))
+    for s, f in enumerate(interps):
+        shift[s, : f.order], denom[s, : f.order] = f.t_shift, f.denom
+        coef[s, :, : f.order] = f.D[1:].T
+    return "bdf", shift, denom, np.stack([f.D[0] for f in interps]), coef

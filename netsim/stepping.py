@@ -36,6 +36,7 @@ from netsim.events import NOISE, illinois
 from netsim.interpolants import Pairs, rk_rows, stacked
 
 EXPLICIT = ("RK45", "RK23", "DOP853")
+STREAMED = (*EXPLICIT, "BDF")
 SUBSAMPLES = 4  # event samples per step (the last the step's end)
 BLOCK_VALUES = 1_000_000  # numbers of step interpolants used at once
 ROUND_OFF = 1e-13  # relative round-off of an event function from an interpolant
@@ -75,7 +76,7 @@ def streamable(ode, method) -> bool:
     from netsim.linear import is_lti
 
     return (
-        method in EXPLICIT
+        method in STREAMED
         and is_lti(ode)
         and not ode.dae.modal_groups
         and ode.layout.size == ode.n_motion + 2
@@ -125,7 +126,10 @@ def run(
 
     n = ode.n_motion
     J, b = table._J, table._b
-    solver = METHODS[method](_matvec(J, b), t0, ode.y0[:n].copy(), t_end, rtol=rtol, atol=atol)
+    options = {"jac": J.tocsc()} if method == "BDF" else {}
+    solver = METHODS[method](
+        _matvec(J, b), t0, ode.y0[:n].copy(), t_end, rtol=rtol, atol=atol, **options
+    )
     stream = _Stream(ode, table, t0, t_out, directions)
     while solver.status == "running":
         message = solver.step()
@@ -336,17 +340,17 @@ class _Stream:
             step = np.maximum(hi, 0) // SUBSAMPLES  # the step each bracket lies in
             arrays = stacked(sol) if self.affine is not None else None
             if arrays is not None:  # the events' own polynomials on each bracket's step
-                form, _, hs, y_old, coef = arrays
+                form, starts, hs, y_old, coef = arrays
                 Rg, g0, Rv, v0 = self.affine
                 gy, gc = _poly(Rg, g0, mk, step, y_old, coef)
 
                 def g(tt, j):
                     s, jj = step[go[j]], go[j]
-                    return rk_rows(form, tt, t_old[s], hs[s], gy[jj], gc[jj])
+                    return rk_rows(form, tt, starts[s], hs[s], gy[jj], gc[jj])
 
                 def value(tt):
                     vy, vc = _poly(Rv, v0, mk, step, y_old, coef)
-                    return rk_rows(form, tt, t_old[step], hs[step], vy, vc)
+                    return rk_rows(form, tt, starts[step], hs[step], vy, vc)
 
             else:
 
@@ -497,8 +501,12 @@ def _at_fractions(sol, t_old: np.ndarray, h: np.ndarray, theta: np.ndarray) -> n
     arrays = stacked(sol)
     if arrays is None:
         return np.stack([f(t + theta * dt) for f, t, dt in zip(sol.interpolants, t_old, h)], axis=1)
-    kind, _, hs, y_old, coef = arrays  # y_old (B, n), coef (B, n, K)
-    if kind == "rk":  # y_old + h Q [x, x^2, ...]
+    kind, shift, hs, y_old, coef = arrays  # y_old (B, n), coef (B, n, K)
+    if kind == "bdf":  # the products of (t - shift_i) / denom_i, (B, K, m)
+        t = t_old[:, None, None] + theta[None, None, :] * h[:, None, None]
+        p = np.cumprod((t - shift[:, :, None]) / hs[:, :, None], axis=1)
+        out = y_old[:, :, None] + coef @ p
+    elif kind == "rk":  # y_old + h Q [x, x^2, ...]
         B, n, K = coef.shape
         powers = theta[None, :] ** np.arange(1, K + 1)[:, None]  # (K, m)
         out = (coef.reshape(B * n, K) @ powers).reshape(B, n, -1)  # one product, not B

@@ -30,7 +30,7 @@ PROFILE = dict(
     t_end=st.floats(0.01, 0.2),
     n_out=st.integers(1, 30),
     uniform=st.booleans(),
-    method=st.sampled_from(["RK45", "DOP853"]),
+    method=st.sampled_from(["RK45", "DOP853", "BDF"]),
     tiny_blocks=st.booleans(),
 )
 def test_streamed_runs_agree_with_the_reference(
@@ -92,7 +92,7 @@ def _chain(n: int) -> netsim.Network:
 
 
 @pytest.mark.parametrize("block", [None, 1, 3000])
-@pytest.mark.parametrize("method", ["RK45", "DOP853"])
+@pytest.mark.parametrize("method", ["RK45", "DOP853", "BDF"])
 def test_every_peak_and_rebound_of_every_node_is_the_exact_paths(monkeypatch, block, method):
     """A chain of 12 masses over 0.4 s (many peaks each): the crush peaks and rebounds of every
     mass equal the exact path's (matrix exponential), one for one, whatever the block size."""
@@ -102,18 +102,19 @@ def test_every_peak_and_rebound_of_every_node_is_the_exact_paths(monkeypatch, bl
     ex = netsim.simulate(net, 0.4, dt=1e-3, method="exact")
     st_ = netsim.simulate(net, 0.4, dt=1e-3, method=method, rtol=1e-11, atol=1e-14)
     assert st_.info["method"] == method
+    tol = 1e-6 if method == "BDF" else 1e-7  # BDF's global error, at most order 5, is larger
     for i in range(12):
         node = f"m{i}"
         t_ex, x_ex = ex.crush_peaks(node)
         t_st, x_st = st_.crush_peaks(node)
         assert len(t_ex) >= 3 and len(t_st) == len(t_ex), node
         assert np.allclose(t_st, t_ex, atol=1e-8), node
-        assert np.allclose(x_st, x_ex, rtol=1e-7, atol=1e-12), node
+        assert np.allclose(x_st, x_ex, rtol=tol, atol=1e-12), node
         (t_r, v_r), (t_re, v_re) = st_.rebounds[node], ex.rebounds[node]
-        assert len(t_r) == len(t_re) and np.allclose(t_r, t_re, atol=1e-7), node
-        assert np.allclose(v_r, v_re, rtol=1e-7, atol=1e-12), node
-        assert st_.max_crush(node) == pytest.approx(ex.max_crush(node), rel=1e-7)
-        assert st_.rebound(node) == pytest.approx(ex.rebound(node), rel=1e-6)
+        assert len(t_r) == len(t_re) and np.allclose(t_r, t_re, atol=tol), node
+        assert np.allclose(v_r, v_re, rtol=tol, atol=1e-12), node
+        assert st_.max_crush(node) == pytest.approx(ex.max_crush(node), rel=tol)
+        assert st_.rebound(node) == pytest.approx(ex.rebound(node), rel=10 * tol)
     assert np.allclose(st_.energy["dissipated"], ex.energy["dissipated"], rtol=1e-8, atol=1e-12)
 
 
