@@ -29,23 +29,25 @@ PROFILE = dict(
     spec=specs(mass=(1.0, 2000.0), spring=(1e3, 1e5), damper=(1e2, 1e4), max_masses=8, max_zero=2),
     t_end=st.floats(0.01, 0.2),
     n_out=st.integers(1, 30),
-    uniform=st.booleans(),
+    grid=st.sampled_from(["dt", "t_eval", "steps"]),
     method=st.sampled_from(["RK45", "DOP853", "BDF"]),
     tiny_blocks=st.booleans(),
 )
 def test_streamed_runs_agree_with_the_reference(
-    monkeypatch, spec, t_end, n_out, uniform, method, tiny_blocks
+    monkeypatch, spec, t_end, n_out, grid, method, tiny_blocks
 ):
-    """Every node's motion at every requested instant (a random dt or a random non-uniform
-    t_eval), the energy dissipated, and every node's largest crush (at least the largest value
-    of a dense sample of the exact solution, and that solution's value at the reported time)."""
+    """Every node's motion at every requested instant (a random dt, a random non-uniform
+    t_eval, or the solver's own steps), the energy dissipated, and every node's largest crush
+    (at least the largest value of a dense sample of the exact solution, and that solution's
+    value at the reported time)."""
     if tiny_blocks:  # one step a block: every crossing and plateau spans block boundaries
         monkeypatch.setattr(stepping, "BLOCK_VALUES", 1)
     net = spec.network()
     names = spec.names()
     rng = np.random.default_rng(n_out)
-    dt, t_eval = (t_end / (n_out + 0.37), None) if uniform else (None, None)
-    if not uniform:
+    dt = t_end / (n_out + 0.37) if grid == "dt" else None
+    t_eval = None
+    if grid == "t_eval":
         t_eval = np.unique(np.concatenate([[t_end], rng.uniform(0.0, t_end, n_out)]))
     try:
         res = netsim.simulate(
@@ -62,6 +64,8 @@ def test_streamed_runs_agree_with_the_reference(
         assume(False)
     if t_eval is not None:
         assert np.array_equal(res.t, t_eval)
+    elif grid == "steps":  # the solver's own steps, from the start to the end
+        assert res.t[0] == 0.0 and res.t[-1] == t_end and np.all(np.diff(res.t) > 0)
     dense = np.linspace(0.0, t_end, 3001)
     at = np.array([res.max_crush(name)[1] for name in names])
     ref = reference(spec, np.concatenate([res.t, dense, at]))
