@@ -9,8 +9,8 @@ about ``BLOCK_VALUES`` numbers, then dropped:
 
 * the output states are interpolated at the output times, as solve_ivp's ``t_eval`` does;
 * the dissipated energy and the sources' work are integrated over each step by Boole's rule
-  on the powers at the event samples (see ``NODES``), so the energy balance checks the motion
-  the stepper produced;
+  on the powers at the event samples (see ``NODES``; DOP853: see ``GAUSS_POINTS``), so the
+  energy balance checks the motion the stepper produced;
 * the crush peaks and rebounds are sampled ``SUBSAMPLES`` times a step and refined in the
   block by the Illinois method, between the two samples where the sign changes.
 
@@ -45,6 +45,19 @@ ROUND_OFF = 1e-13  # relative round-off of an event function from an interpolant
 # instant u of its step by the integral of that quartic from 0 to u (Boole's at u = 1).
 NODES = np.linspace(0.0, 1.0, SUBSAMPLES + 1)
 _TO_COEF = np.linalg.inv(np.vander(NODES, increasing=True))  # samples -> monomial coefficients
+
+
+# DOP853's interpolant is of degree 7 and its steps long (up to about 3 rad of the fastest
+# mode): Boole's rule would be the weak link of its energy balance (a hundred times the
+# motion's error, found in review). Its powers, of degree 14 along the interpolant, are
+# integrated exactly by Gauss-Legendre on 8 points of their own.
+GAUSS_POINTS = {"DOP853": 8}
+
+
+def _gauss(points: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights on [0, 1]."""
+    x, w = np.polynomial.legendre.leggauss(points)
+    return (x + 1) / 2, w / 2
 
 
 def integral_weights(u: np.ndarray) -> np.ndarray:
@@ -130,7 +143,7 @@ def run(
     solver = METHODS[method](
         _matvec(J, b), t0, ode.y0[:n].copy(), t_end, rtol=rtol, atol=atol, **options
     )
-    stream = _Stream(ode, table, t0, t_out, directions)
+    stream = _Stream(ode, table, t0, t_out, directions, method)
     while solver.status == "running":
         message = solver.step()
         if solver.status == "failed":
@@ -158,8 +171,9 @@ def run(
 class _Stream:
     """The blocks of a run's steps, and what is carried from one block to the next."""
 
-    def __init__(self, ode, table, t0: float, t_out, directions: np.ndarray) -> None:
+    def __init__(self, ode, table, t0: float, t_out, directions: np.ndarray, method: str) -> None:
         self.ode, self.table, self.t_out = ode, table, t_out
+        self.gauss = _gauss(GAUSS_POINTS[method]) if method in GAUSS_POINTS else None
         self.affine = _affine(table)
         self.maps = ode.motion_maps()
         self.directions = directions
@@ -208,14 +222,33 @@ class _Stream:
         inner = _at_fractions(sol, t_old, h, frac)  # (n, B, SUBSAMPLES - 1)
         S = np.concatenate([inner, y_new.T[:, :, None]], axis=2).reshape(len(y_new[0]), -1)
         ts = np.hstack([t_old[:, None] + frac[None, :] * h[:, None], t_new[:, None]]).ravel()
-        P = self._powers(ts, S).reshape(2, len(h), SUBSAMPLES)
-        # the powers at every node of each step (its start: the previous step's end)
-        P = np.concatenate(
-            [np.hstack([self.P_last[:, None], P[:, :-1, -1]])[:, :, None], P], axis=2
-        )
-        self.P_last = P[:, -1, -1].copy()
-        E_start = self._energies(P, h)
-        self._outputs(sol, t_old, t_new, h, y_new, E_start, P)
+        if self.gauss is None:
+            P = self._powers(ts, S).reshape(2, len(h), SUBSAMPLES)
+            # the powers at every node of each step (its start: the previous step's end)
+            P = np.concatenate(
+                [np.hstack([self.P_last[:, None], P[:, :-1, -1]])[:, :, None], P], axis=2
+            )
+            self.P_last = P[:, -1, -1].copy()
+            gained = (P @ integral_weights(np.ones(1))[0]) * h  # (2, B)
+
+            def partial(step, u):
+                return np.einsum("ekj,kj->ek", P[:, step, :], integral_weights(u)) * h[step]
+
+        else:  # Gauss-Legendre on points of its own, to the step's end or an output instant
+            theta, weight = self.gauss
+            Sg = _at_fractions(sol, t_old, h, theta)
+            tg = (t_old[:, None] + theta[None, :] * h[:, None]).ravel()
+            Pg = self._powers(tg, Sg.reshape(Sg.shape[0], -1)).reshape(2, len(h), -1)
+            gained = (Pg @ weight) * h
+
+            def partial(step, u):
+                span = (u * h[step])[:, None]
+                tq = (t_old[step, None] + theta[None, :] * span).ravel()
+                Pq = self._powers(tq, sol.sol(tq)).reshape(2, len(step), -1)
+                return (Pq @ weight) * span[:, 0]
+
+        E_start = self._energies(gained)
+        self._outputs(sol, t_old, t_new, h, y_new, E_start, partial)
         self._detect(sol, ts, S, t_old, h)
         self.t_last, self.y_last = float(t_new[-1]), y_new[-1]
 
@@ -234,18 +267,18 @@ class _Stream:
             return np.vstack(ode.dae.powers(x, v, np.zeros((0, S.shape[1])), t))
         return ode.derivatives(t, self._full(S))[ode.layout.energies]
 
-    def _energies(self, P: np.ndarray, h: np.ndarray) -> np.ndarray:
-        """Energies [J] at the start of each step of the block, from the powers [W] at the
-        steps' nodes ``P`` (2, B, SUBSAMPLES + 1); advances ``self.E``."""
-        gained = (P @ integral_weights(np.ones(1))[0]) * h  # (2, B)
+    def _energies(self, gained: np.ndarray) -> np.ndarray:
+        """Energies [J] at the start of each step of the block, from the energies each step
+        gained (2, B); advances ``self.E``."""
         ends = self.E[:, None] + np.cumsum(gained, axis=1)
         starts = np.hstack([self.E[:, None], ends[:, :-1]])
         self.E = ends[:, -1].copy()
         return starts.T
 
-    def _outputs(self, sol, t_old, t_new, h, y_new, E_start, P) -> None:
+    def _outputs(self, sol, t_old, t_new, h, y_new, E_start, partial) -> None:
         """The output states in the block: at the requested times (interpolated, energies to
-        the instant by the integral of the powers' quartic), or at every step's end."""
+        the instant by ``partial(step, u)``: what step ``step`` gained up to its fraction
+        ``u``), or at every step's end."""
         n = self.ode.n_motion
         if self.t_out is None:
             Y = np.empty((self.size, len(t_new)))
@@ -260,10 +293,9 @@ class _Stream:
             return
         step = np.minimum(np.searchsorted(t_new, tt, side="left"), len(t_new) - 1)
         u = (tt - t_old[step]) / h[step]  # the fraction of its step each output time is at
-        partial = np.einsum("ekj,kj->ek", P[:, step, :], integral_weights(u)) * h[step]
         Y = np.empty((self.size, len(tt)))
         Y[:n] = sol.sol(tt)
-        Y[n:] = E_start[step].T + partial
+        Y[n:] = E_start[step].T + partial(step, u)
         self.out_t.append(tt)
         self.out_Y.append(Y)
 

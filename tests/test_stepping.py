@@ -133,3 +133,25 @@ def test_the_streamed_path_keeps_no_dense_output(monkeypatch):
     monkeypatch.setattr(scipy.integrate, "solve_ivp", refuse)
     res = netsim.simulate(_chain(70), 0.05, dt=1e-3, rtol=1e-6, atol=1e-9)
     assert res.info["method"] in stepping.EXPLICIT
+
+
+@pytest.mark.parametrize("rtol", [1e-7, 1e-9])
+def test_dop853_energy_is_as_accurate_as_its_motion(rtol):
+    """DOP853's long steps (up to ~3 rad of the mode) and degree-7 interpolant: its powers are
+    integrated exactly along the interpolant (Gauss-Legendre, 8 points), so the dissipated
+    energy is within the motion's own error of the exact path's, and the run is accepted
+    (Boole's rule on the event samples was 100 times worse and had it refused, found in
+    review)."""
+    net = (
+        netsim.Network("osc")
+        .mass("m", 1.0, v0=1.0)
+        .fixed("g")
+        .spring("k", "m", "g", k=1e4)
+        .damper("c", "m", "g", c=100.0)
+    )
+    ref = netsim.simulate(net, 0.5, dt=1e-3, method="exact")
+    res = netsim.simulate(net, 0.5, dt=1e-3, method="DOP853", rtol=rtol, atol=1e-12)
+    x_err = np.max(np.abs(res["m.x"] - ref["m.x"])) / np.max(np.abs(ref["m.x"]))
+    e_err = np.max(np.abs(res.energy["dissipated"] - ref.energy["dissipated"])) / ref.energy_scale
+    assert e_err <= max(x_err, 10 * rtol * 1e-2)
+    assert res.energy_balance_error < 100 * rtol
