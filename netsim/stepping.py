@@ -8,9 +8,9 @@ only, ``s' = J s + b`` one sparse product, and the steps' interpolants are used 
 about ``BLOCK_VALUES`` numbers, then dropped:
 
 * the output states are interpolated at the output times, as solve_ivp's ``t_eval`` does;
-* the dissipated energy and the sources' work are integrated over each step by Gauss-Legendre
-  quadrature (4 points) of the powers along the interpolant, so the energy balance checks the
-  motion the stepper produced;
+* the dissipated energy and the sources' work are integrated over each step by Boole's rule
+  on the powers at the event samples (see ``NODES``; DOP853: see ``GAUSS_POINTS``), so the
+  energy balance checks the motion the stepper produced;
 * the crush peaks and rebounds are sampled ``SUBSAMPLES`` times a step and refined in the
   block by the Illinois method, between the two samples where the sign changes.
 
@@ -36,11 +36,35 @@ from netsim.events import NOISE, illinois
 from netsim.interpolants import Pairs, rk_rows, stacked
 
 EXPLICIT = ("RK45", "RK23", "DOP853")
+STREAMED = (*EXPLICIT, "BDF")
 SUBSAMPLES = 4  # event samples per step (the last the step's end)
 BLOCK_VALUES = 1_000_000  # numbers of step interpolants used at once
 ROUND_OFF = 1e-13  # relative round-off of an event function from an interpolant
-_X, _W = np.polynomial.legendre.leggauss(4)
-GAUSS_THETA, GAUSS_WEIGHT = (_X + 1) / 2, _W / 2  # on [0, 1]
+# The powers are integrated on the event samples themselves, at 0, 1/4, ... 1 of each step:
+# over a step by Boole's rule (the quartic through them, exact to degree 5), up to an output
+# instant u of its step by the integral of that quartic from 0 to u (Boole's at u = 1).
+NODES = np.linspace(0.0, 1.0, SUBSAMPLES + 1)
+_TO_COEF = np.linalg.inv(np.vander(NODES, increasing=True))  # samples -> monomial coefficients
+
+
+# DOP853's interpolant is of degree 7 and its steps long (up to about 3 rad of the fastest
+# mode): Boole's rule would be the weak link of its energy balance (a hundred times the
+# motion's error, found in review). Its powers, of degree 14 along the interpolant, are
+# integrated exactly by Gauss-Legendre on 8 points of their own.
+GAUSS_POINTS = {"DOP853": 8}
+
+
+def _gauss(points: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights on [0, 1]."""
+    x, w = np.polynomial.legendre.leggauss(points)
+    return (x + 1) / 2, w / 2
+
+
+def integral_weights(u: np.ndarray) -> np.ndarray:
+    """Weights (len(u), SUBSAMPLES + 1) of the samples at ``NODES`` that give the integral
+    over [0, u] of the polynomial through them (times the step's length)."""
+    m = np.arange(1, SUBSAMPLES + 2)
+    return (np.asarray(u, dtype=float)[:, None] ** m / m) @ _TO_COEF
 
 
 @dataclass
@@ -65,7 +89,7 @@ def streamable(ode, method) -> bool:
     from netsim.linear import is_lti
 
     return (
-        method in EXPLICIT
+        method in STREAMED
         and is_lti(ode)
         and not ode.dae.modal_groups
         and ode.layout.size == ode.n_motion + 2
@@ -115,8 +139,11 @@ def run(
 
     n = ode.n_motion
     J, b = table._J, table._b
-    solver = METHODS[method](_matvec(J, b), t0, ode.y0[:n].copy(), t_end, rtol=rtol, atol=atol)
-    stream = _Stream(ode, table, t0, t_out, directions)
+    options = {"jac": J.tocsc()} if method == "BDF" else {}
+    solver = METHODS[method](
+        _matvec(J, b), t0, ode.y0[:n].copy(), t_end, rtol=rtol, atol=atol, **options
+    )
+    stream = _Stream(ode, table, t0, t_out, directions, method)
     while solver.status == "running":
         message = solver.step()
         if solver.status == "failed":
@@ -144,8 +171,9 @@ def run(
 class _Stream:
     """The blocks of a run's steps, and what is carried from one block to the next."""
 
-    def __init__(self, ode, table, t0: float, t_out, directions: np.ndarray) -> None:
+    def __init__(self, ode, table, t0: float, t_out, directions: np.ndarray, method: str) -> None:
         self.ode, self.table, self.t_out = ode, table, t_out
+        self.gauss = _gauss(GAUSS_POINTS[method]) if method in GAUSS_POINTS else None
         self.affine = _affine(table)
         self.maps = ode.motion_maps()
         self.directions = directions
@@ -169,6 +197,7 @@ class _Stream:
             self.out_Y.append(y0[:, None].copy())
         self.t_last = t0
         self.y_last = y0[: ode.n_motion].copy()
+        self.P_last = self._powers(np.array([t0]), self.y_last[:, None])[:, 0]  # [W]
 
     def add(self, interp, t_old: float, t_new: float, y_new: np.ndarray) -> None:
         self.steps.append((interp, t_old, t_new, y_new.copy()))
@@ -189,9 +218,38 @@ class _Stream:
         y_new = np.stack([s[3] for s in steps])  # (B, n)
         sol = _Padded(OdeSolution(np.concatenate([[t_old[0]], t_new]), interps), self.size)
         h = t_new - t_old
-        E_start = self._energies(sol, t_old, h)  # energies at each step's start (B, 2)
-        self._outputs(sol, t_old, t_new, h, y_new, E_start)
-        self._detect(sol, t_old, t_new, h, y_new)
+        frac = NODES[1:-1]
+        inner = _at_fractions(sol, t_old, h, frac)  # (n, B, SUBSAMPLES - 1)
+        S = np.concatenate([inner, y_new.T[:, :, None]], axis=2).reshape(len(y_new[0]), -1)
+        ts = np.hstack([t_old[:, None] + frac[None, :] * h[:, None], t_new[:, None]]).ravel()
+        if self.gauss is None:
+            P = self._powers(ts, S).reshape(2, len(h), SUBSAMPLES)
+            # the powers at every node of each step (its start: the previous step's end)
+            P = np.concatenate(
+                [np.hstack([self.P_last[:, None], P[:, :-1, -1]])[:, :, None], P], axis=2
+            )
+            self.P_last = P[:, -1, -1].copy()
+            gained = (P @ integral_weights(np.ones(1))[0]) * h  # (2, B)
+
+            def partial(step, u):
+                return np.einsum("ekj,kj->ek", P[:, step, :], integral_weights(u)) * h[step]
+
+        else:  # Gauss-Legendre on points of its own, to the step's end or an output instant
+            theta, weight = self.gauss
+            Sg = _at_fractions(sol, t_old, h, theta)
+            tg = (t_old[:, None] + theta[None, :] * h[:, None]).ravel()
+            Pg = self._powers(tg, Sg.reshape(Sg.shape[0], -1)).reshape(2, len(h), -1)
+            gained = (Pg @ weight) * h
+
+            def partial(step, u):
+                span = (u * h[step])[:, None]
+                tq = (t_old[step, None] + theta[None, :] * span).ravel()
+                Pq = self._powers(tq, sol.sol(tq)).reshape(2, len(step), -1)
+                return (Pq @ weight) * span[:, 0]
+
+        E_start = self._energies(gained)
+        self._outputs(sol, t_old, t_new, h, y_new, E_start, partial)
+        self._detect(sol, ts, S, t_old, h)
         self.t_last, self.y_last = float(t_new[-1]), y_new[-1]
 
     def _full(self, S: np.ndarray) -> np.ndarray:
@@ -209,20 +267,18 @@ class _Stream:
             return np.vstack(ode.dae.powers(x, v, np.zeros((0, S.shape[1])), t))
         return ode.derivatives(t, self._full(S))[ode.layout.energies]
 
-    def _energies(self, sol, t_old: np.ndarray, h: np.ndarray) -> np.ndarray:
-        """Energies [J] at the start of each step of the block; advances ``self.E``."""
-        S = _at_fractions(sol, t_old, h, GAUSS_THETA)  # (n, B, 4)
-        tq = (t_old[:, None] + GAUSS_THETA[None, :] * h[:, None]).ravel()
-        P = self._powers(tq, S.reshape(S.shape[0], -1)).reshape(2, len(h), -1)
-        gained = (P * GAUSS_WEIGHT).sum(axis=2) * h  # (2, B)
+    def _energies(self, gained: np.ndarray) -> np.ndarray:
+        """Energies [J] at the start of each step of the block, from the energies each step
+        gained (2, B); advances ``self.E``."""
         ends = self.E[:, None] + np.cumsum(gained, axis=1)
         starts = np.hstack([self.E[:, None], ends[:, :-1]])
         self.E = ends[:, -1].copy()
         return starts.T
 
-    def _outputs(self, sol, t_old, t_new, h, y_new, E_start) -> None:
+    def _outputs(self, sol, t_old, t_new, h, y_new, E_start, partial) -> None:
         """The output states in the block: at the requested times (interpolated, energies to
-        the instant by quadrature), or at every step's end."""
+        the instant by ``partial(step, u)``: what step ``step`` gained up to its fraction
+        ``u``), or at every step's end."""
         n = self.ode.n_motion
         if self.t_out is None:
             Y = np.empty((self.size, len(t_new)))
@@ -236,25 +292,17 @@ class _Stream:
         if not len(tt):
             return
         step = np.minimum(np.searchsorted(t_new, tt, side="left"), len(t_new) - 1)
-        S = sol.sol(tt)  # (n, k)
         u = (tt - t_old[step]) / h[step]  # the fraction of its step each output time is at
-        tq = (t_old[step, None] + u[:, None] * GAUSS_THETA[None, :] * h[step, None]).ravel()
-        Sq = sol.sol(tq)
-        P = self._powers(tq, Sq).reshape(2, len(tt), -1)
-        partial = (P * GAUSS_WEIGHT).sum(axis=2) * (u * h[step])
         Y = np.empty((self.size, len(tt)))
-        Y[:n] = S
-        Y[n:] = E_start[step].T + partial
+        Y[:n] = sol.sol(tt)
+        Y[n:] = E_start[step].T + partial(step, u)
         self.out_t.append(tt)
         self.out_Y.append(Y)
 
-    def _detect(self, sol, t_old, t_new, h, y_new) -> None:
-        """Sign changes of the events on the block's samples, refined where they match the
-        event's direction; plateaus' largest |g| kept for the final floor."""
-        frac = np.arange(1, SUBSAMPLES) / SUBSAMPLES
-        inner = _at_fractions(sol, t_old, h, frac)  # (n, B, SUBSAMPLES - 1)
-        S = np.concatenate([inner, y_new.T[:, :, None]], axis=2).reshape(len(y_new[0]), -1)
-        ts = np.hstack([t_old[:, None] + frac[None, :] * h[:, None], t_new[:, None]]).ravel()
+    def _detect(self, sol, ts, S, t_old, h) -> None:
+        """Sign changes of the events on the block's samples (motion states S at instants
+        ts), refined where they match the event's direction; plateaus' largest |g| kept for the
+        final floor."""
         if self.affine is not None and stacked(sol) is not None:
             Rg, g0 = self.affine[:2]
             G = Rg @ S + g0[:, None]
@@ -324,17 +372,17 @@ class _Stream:
             step = np.maximum(hi, 0) // SUBSAMPLES  # the step each bracket lies in
             arrays = stacked(sol) if self.affine is not None else None
             if arrays is not None:  # the events' own polynomials on each bracket's step
-                form, _, hs, y_old, coef = arrays
+                form, starts, hs, y_old, coef = arrays
                 Rg, g0, Rv, v0 = self.affine
                 gy, gc = _poly(Rg, g0, mk, step, y_old, coef)
 
                 def g(tt, j):
                     s, jj = step[go[j]], go[j]
-                    return rk_rows(form, tt, t_old[s], hs[s], gy[jj], gc[jj])
+                    return rk_rows(form, tt, starts[s], hs[s], gy[jj], gc[jj])
 
                 def value(tt):
                     vy, vc = _poly(Rv, v0, mk, step, y_old, coef)
-                    return rk_rows(form, tt, t_old[step], hs[step], vy, vc)
+                    return rk_rows(form, tt, starts[step], hs[step], vy, vc)
 
             else:
 
@@ -427,8 +475,9 @@ def _kept(found: list[tuple], carry: np.ndarray, floor: np.ndarray, n_ev: int):
     ev, rank = p_event[a[change]], p_rank[a[change]]
     pick = lead[ev] + rank
     real = np.isfinite(roots[pick])  # in the event's direction
-    ev, pick = ev[real], pick[real]
-    return [(roots[pick[ev == e]], values[pick[ev == e]]) for e in range(n_ev)]
+    ev, pick = ev[real], pick[real]  # grouped by event, in time order within each
+    bounds = np.cumsum(np.bincount(ev, minlength=n_ev))[:-1]
+    return list(zip(np.split(roots[pick], bounds), np.split(values[pick], bounds)))
 
 
 def _affine(table):
@@ -484,8 +533,12 @@ def _at_fractions(sol, t_old: np.ndarray, h: np.ndarray, theta: np.ndarray) -> n
     arrays = stacked(sol)
     if arrays is None:
         return np.stack([f(t + theta * dt) for f, t, dt in zip(sol.interpolants, t_old, h)], axis=1)
-    kind, _, hs, y_old, coef = arrays  # y_old (B, n), coef (B, n, K)
-    if kind == "rk":  # y_old + h Q [x, x^2, ...]
+    kind, shift, hs, y_old, coef = arrays  # y_old (B, n), coef (B, n, K)
+    if kind == "bdf":  # the products of (t - shift_i) / denom_i, (B, K, m)
+        t = t_old[:, None, None] + theta[None, None, :] * h[:, None, None]
+        p = np.cumprod((t - shift[:, :, None]) / hs[:, :, None], axis=1)
+        out = y_old[:, :, None] + coef @ p
+    elif kind == "rk":  # y_old + h Q [x, x^2, ...]
         B, n, K = coef.shape
         powers = theta[None, :] ** np.arange(1, K + 1)[:, None]  # (K, m)
         out = (coef.reshape(B * n, K) @ powers).reshape(B, n, -1)  # one product, not B

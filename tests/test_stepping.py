@@ -29,23 +29,25 @@ PROFILE = dict(
     spec=specs(mass=(1.0, 2000.0), spring=(1e3, 1e5), damper=(1e2, 1e4), max_masses=8, max_zero=2),
     t_end=st.floats(0.01, 0.2),
     n_out=st.integers(1, 30),
-    uniform=st.booleans(),
-    method=st.sampled_from(["RK45", "DOP853"]),
+    grid=st.sampled_from(["dt", "t_eval", "steps"]),
+    method=st.sampled_from(["RK45", "DOP853", "BDF"]),
     tiny_blocks=st.booleans(),
 )
 def test_streamed_runs_agree_with_the_reference(
-    monkeypatch, spec, t_end, n_out, uniform, method, tiny_blocks
+    monkeypatch, spec, t_end, n_out, grid, method, tiny_blocks
 ):
-    """Every node's motion at every requested instant (a random dt or a random non-uniform
-    t_eval), the energy dissipated, and every node's largest crush (at least the largest value
-    of a dense sample of the exact solution, and that solution's value at the reported time)."""
+    """Every node's motion at every requested instant (a random dt, a random non-uniform
+    t_eval, or the solver's own steps), the energy dissipated, and every node's largest crush
+    (at least the largest value of a dense sample of the exact solution, and that solution's
+    value at the reported time)."""
     if tiny_blocks:  # one step a block: every crossing and plateau spans block boundaries
         monkeypatch.setattr(stepping, "BLOCK_VALUES", 1)
     net = spec.network()
     names = spec.names()
     rng = np.random.default_rng(n_out)
-    dt, t_eval = (t_end / (n_out + 0.37), None) if uniform else (None, None)
-    if not uniform:
+    dt = t_end / (n_out + 0.37) if grid == "dt" else None
+    t_eval = None
+    if grid == "t_eval":
         t_eval = np.unique(np.concatenate([[t_end], rng.uniform(0.0, t_end, n_out)]))
     try:
         res = netsim.simulate(
@@ -62,6 +64,8 @@ def test_streamed_runs_agree_with_the_reference(
         assume(False)
     if t_eval is not None:
         assert np.array_equal(res.t, t_eval)
+    elif grid == "steps":  # the solver's own steps, from the start to the end
+        assert res.t[0] == 0.0 and res.t[-1] == t_end and np.all(np.diff(res.t) > 0)
     dense = np.linspace(0.0, t_end, 3001)
     at = np.array([res.max_crush(name)[1] for name in names])
     ref = reference(spec, np.concatenate([res.t, dense, at]))
@@ -92,7 +96,7 @@ def _chain(n: int) -> netsim.Network:
 
 
 @pytest.mark.parametrize("block", [None, 1, 3000])
-@pytest.mark.parametrize("method", ["RK45", "DOP853"])
+@pytest.mark.parametrize("method", ["RK45", "DOP853", "BDF"])
 def test_every_peak_and_rebound_of_every_node_is_the_exact_paths(monkeypatch, block, method):
     """A chain of 12 masses over 0.4 s (many peaks each): the crush peaks and rebounds of every
     mass equal the exact path's (matrix exponential), one for one, whatever the block size."""
@@ -102,18 +106,19 @@ def test_every_peak_and_rebound_of_every_node_is_the_exact_paths(monkeypatch, bl
     ex = netsim.simulate(net, 0.4, dt=1e-3, method="exact")
     st_ = netsim.simulate(net, 0.4, dt=1e-3, method=method, rtol=1e-11, atol=1e-14)
     assert st_.info["method"] == method
+    tol = 1e-6 if method == "BDF" else 1e-7  # BDF's global error, at most order 5, is larger
     for i in range(12):
         node = f"m{i}"
         t_ex, x_ex = ex.crush_peaks(node)
         t_st, x_st = st_.crush_peaks(node)
         assert len(t_ex) >= 3 and len(t_st) == len(t_ex), node
         assert np.allclose(t_st, t_ex, atol=1e-8), node
-        assert np.allclose(x_st, x_ex, rtol=1e-7, atol=1e-12), node
+        assert np.allclose(x_st, x_ex, rtol=tol, atol=1e-12), node
         (t_r, v_r), (t_re, v_re) = st_.rebounds[node], ex.rebounds[node]
-        assert len(t_r) == len(t_re) and np.allclose(t_r, t_re, atol=1e-7), node
-        assert np.allclose(v_r, v_re, rtol=1e-7, atol=1e-12), node
-        assert st_.max_crush(node) == pytest.approx(ex.max_crush(node), rel=1e-7)
-        assert st_.rebound(node) == pytest.approx(ex.rebound(node), rel=1e-6)
+        assert len(t_r) == len(t_re) and np.allclose(t_r, t_re, atol=tol), node
+        assert np.allclose(v_r, v_re, rtol=tol, atol=1e-12), node
+        assert st_.max_crush(node) == pytest.approx(ex.max_crush(node), rel=tol)
+        assert st_.rebound(node) == pytest.approx(ex.rebound(node), rel=10 * tol)
     assert np.allclose(st_.energy["dissipated"], ex.energy["dissipated"], rtol=1e-8, atol=1e-12)
 
 
@@ -128,3 +133,25 @@ def test_the_streamed_path_keeps_no_dense_output(monkeypatch):
     monkeypatch.setattr(scipy.integrate, "solve_ivp", refuse)
     res = netsim.simulate(_chain(70), 0.05, dt=1e-3, rtol=1e-6, atol=1e-9)
     assert res.info["method"] in stepping.EXPLICIT
+
+
+@pytest.mark.parametrize("rtol", [1e-7, 1e-9])
+def test_dop853_energy_is_as_accurate_as_its_motion(rtol):
+    """DOP853's long steps (up to ~3 rad of the mode) and degree-7 interpolant: its powers are
+    integrated exactly along the interpolant (Gauss-Legendre, 8 points), so the dissipated
+    energy is within the motion's own error of the exact path's, and the run is accepted
+    (Boole's rule on the event samples was 100 times worse and had it refused, found in
+    review)."""
+    net = (
+        netsim.Network("osc")
+        .mass("m", 1.0, v0=1.0)
+        .fixed("g")
+        .spring("k", "m", "g", k=1e4)
+        .damper("c", "m", "g", c=100.0)
+    )
+    ref = netsim.simulate(net, 0.5, dt=1e-3, method="exact")
+    res = netsim.simulate(net, 0.5, dt=1e-3, method="DOP853", rtol=rtol, atol=1e-12)
+    x_err = np.max(np.abs(res["m.x"] - ref["m.x"])) / np.max(np.abs(ref["m.x"]))
+    e_err = np.max(np.abs(res.energy["dissipated"] - ref.energy["dissipated"])) / ref.energy_scale
+    assert e_err <= max(x_err, 10 * rtol * 1e-2)
+    assert res.energy_balance_error < 100 * rtol
