@@ -43,6 +43,7 @@ TINY = 1e-16  # a mode below this fraction of its scale is dead: nothing can see
 MIN_STEPS = 2000  # at least this many steps over a run (output resolution of crossings)
 MAX_POINTS = 500_000  # grid points; beyond, the run is refused (each event samples 8 a step)
 GAP_RTOL = 1e-9  # steps equal to this are one step (uniform grids differ by round-off only)
+BLOCK_VALUES = 1 << 20  # numbers computed at once for the energy quadratures (memory bound)
 
 _x, _w = np.polynomial.legendre.leggauss(6)
 GL_NODES, GL_WEIGHTS = (_x + 1) / 2, _w / 2  # on [0, 1]
@@ -68,8 +69,8 @@ def is_lti(ode: ReducedODE) -> bool:
 def state_space(ode: ReducedODE) -> tuple[np.ndarray, np.ndarray]:
     """(J, b) with ``s' = J s + b`` for the motion states ``s = y[:ode.n_motion]``."""
     n = ode.n_motion
-    J = ode.jac(0.0, ode.y0).toarray()[:n, :n]
-    b = ode.rhs(0.0, np.zeros(len(ode.y0)))[:n]
+    J = ode.motion_jacobian()
+    b = ode.derivatives(np.zeros(1), np.zeros((len(ode.y0), 1)))[:n, 0]
     return J, b
 
 
@@ -277,49 +278,88 @@ class ExactFlow:
 
     def _propagate(self, w0: np.ndarray, resets: dict[int, tuple[slice, np.ndarray]] | None = None):
         """States at every grid point from ``w0``; ``resets``: at grid point k, rows ``sl`` of
-        the state take ``values`` (the inputs' coefficients of the piece that starts there)."""
+        the state take ``values`` (the inputs' coefficients of the piece that starts there).
+
+        A run of equal steps is filled by doubling, not step by step: with its first m columns
+        known, the next m are ``Phi^m`` times them, so a run of K steps costs log2(K) matrix
+        products (``Phi^(2^j)`` by repeated squaring, kept per step length), and the round-off
+        grows with log2(K), not K.  A step of the run may differ from its group's length ``h``
+        by up to GAP_RTOL of it: each grid time is reached from the run's start plus a whole
+        number of steps ``h`` by the flow's Taylor series over the difference (second order:
+        the difference is below GAP_RTOL K of a step, and a step turns no mode by more than
+        KAPPA), so the states are those at the grid times to round-off."""
         resets = resets or {}
         W = np.empty((len(w0), len(self.t)))
         W[:, 0] = w0
-        # runs of equal steps: a block of B steps is one stacked product with Phi^1..Phi^B
+        Jh = self.ls.Jh
         change = np.union1d(np.flatnonzero(np.diff(self.group)) + 1, list(resets)).astype(int)
         starts = np.concatenate([[0], change])
         stops = np.concatenate([change, [len(self.group)]])
-        powers: dict[int, np.ndarray] = {}
-        for lo, hi in zip(starts, stops):
+        squares: dict[int, list[np.ndarray]] = {}
+        for lo, hi in zip(starts.tolist(), stops.tolist()):
             g = int(self.group[lo])
-            if g not in powers:
-                powers[g] = _powers(self._props[g][-1], 32)
-            P = powers[g]
-            k = lo
-            while k < hi:
-                m = min(len(P), hi - k)
-                W[:, k + 1 : k + 1 + m] = (P[:m] @ W[:, k]).T
-                k += m
+            sq = squares.setdefault(g, [self._props[g][-1]])
+            done, need, j = 1, hi - lo + 1, 0  # columns lo .. lo + done - 1 are known
+            while done < need:
+                if j == len(sq):
+                    sq.append(sq[-1] @ sq[-1])
+                take = min(done, need - done)
+                W[:, lo + done : lo + done + take] = sq[j] @ W[:, lo : lo + take]
+                done += take
+                j += 1
+            h = self.h[g]
+            delta = self.t[lo + 1 : hi + 1] - (self.t[lo] + h * np.arange(1, need))
+            if np.any(delta):
+                block = W[:, lo + 1 : hi + 1]
+                d1 = Jh @ block
+                block += delta * (d1 + (delta / 2) * (Jh @ d1))
             if hi in resets:
                 sl, values = resets[hi]
                 W[sl, hi] = values
         return W
 
+    def _steps_of(self, g: int) -> slice | np.ndarray:
+        """The steps of group ``g``: all of them (a slice, no copy) when there is one group."""
+        return slice(None) if len(self.h) == 1 else np.flatnonzero(self.group == g)
+
     def step_values(self, C: np.ndarray) -> np.ndarray:
         """Functionals ``C w`` (rows of C) at the 8 sample points of every step: (r, steps, 8)."""
-        r = C.shape[0]
+        r, n1 = C.shape
+        starts = self.W[:, :-1]
+        if len(self.h) == 1:
+            CP = (C @ self._props[0]).reshape(-1, n1)  # (8 r, n+1): node j, row i at j r + i
+            return (CP @ starts).reshape(len(NODES), r, -1).transpose(1, 2, 0)
         out = np.empty((r, len(self.group), len(NODES)))
         for g, props in enumerate(self._props):
-            sel = np.flatnonzero(self.group == g)
-            CP = np.einsum("ri,jik->rjk", C, props).reshape(r * len(NODES), -1)
-            vals = (CP @ self.W[:, sel]).reshape(r, len(NODES), len(sel))
-            out[:, sel, :] = vals.transpose(0, 2, 1)
+            sel = self._steps_of(g)
+            CP = (C @ props).reshape(-1, n1)
+            out[:, sel, :] = (CP @ starts[:, sel]).reshape(len(NODES), r, -1).transpose(1, 2, 0)
         return out
 
     def _energies(self) -> np.ndarray:
+        """Dissipated energy and work of sources [J] at every grid point: the Gauss rule on
+        each step, with the node quantities ``q = G w`` at the Gauss points (only those the
+        power forms hold: a form's other rows and columns are zero), in blocks of steps."""
+        ls = self.ls
+        nodes, n1 = len(GL_NODES), self.W.shape[0]
+        forms = [P for P in (ls.Pd, ls.Ps) if np.any(P)]
         inc = np.zeros((2, len(self.group)))
+        if not forms:
+            return np.zeros((2, len(self.t)))
+        act = np.flatnonzero(np.any(np.abs(ls.Pd) + np.abs(ls.Ps) > 0, axis=1))
+        na = len(act)
+        rows = [k for k, P in enumerate((ls.Pd, ls.Ps)) if np.any(P)]
+        block = max(1, BLOCK_VALUES // (nodes * na))
         for g, props in enumerate(self._props):
-            sel = np.flatnonzero(self.group == g)
-            Ws = self.W[:, sel]
-            for j, wt in enumerate(GL_WEIGHTS):
-                pd, ps = self._powers(self.t[sel] + GL_NODES[j] * self.h[g], props[j + 1] @ Ws)
-                inc[:, sel] += (wt * self.h[g]) * np.vstack([pd, ps])
+            GP = ls.G[act] @ props[1 : nodes + 1]  # (nodes, na, n+1)
+            every = np.arange(len(self.group))[self._steps_of(g)]
+            for lo in range(0, len(every), block):
+                sel = every[lo : lo + block]
+                Ws = self.W[:, lo : lo + len(sel)] if len(self.h) == 1 else self.W[:, sel]
+                q = (GP.reshape(-1, n1) @ Ws).reshape(nodes, na, -1)
+                for k, P in zip(rows, forms):
+                    inc[k, sel] = GL_WEIGHTS @ np.einsum("jas,jas->js", q, P[np.ix_(act, act)] @ q)
+        inc *= np.diff(self.t)  # each step's own length (within GAP_RTOL of its group's)
         return np.hstack([np.zeros((2, 1)), np.cumsum(inc, axis=1)])
 
     def _powers(self, t: np.ndarray, W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -348,20 +388,18 @@ class ExactFlow:
         return out
 
 
-def _powers(P: np.ndarray, count: int) -> np.ndarray:
-    out = np.empty((count,) + P.shape)
-    out[0] = P
-    for j in range(1, count):
-        out[j] = P @ out[j - 1]
-    return out
-
-
 def _group_steps(sub: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Distinct step lengths (equal to GAP_RTOL counts as equal) and each step's group."""
+    """Distinct step lengths and each step's group: a group holds the steps within GAP_RTOL
+    of its shortest (not a chain of neighbours each that close: its steps stay that close to
+    its mean length, which :meth:`ExactFlow._propagate` makes good)."""
     order = np.argsort(sub, kind="stable")
     s = sub[order]
-    new = np.concatenate([[True], s[1:] > s[:-1] * (1 + GAP_RTOL)])
-    ids = np.cumsum(new) - 1
+    ids = np.empty(len(s), dtype=np.int64)
+    lo, k = 0, 0
+    while lo < len(s):
+        hi = int(np.searchsorted(s, s[lo] * (1 + GAP_RTOL), side="right"))
+        ids[lo:hi] = k
+        lo, k = hi, k + 1
     group = np.empty(len(sub), dtype=np.int64)
     group[order] = ids
     h = np.bincount(ids, weights=s) / np.bincount(ids) if len(s) else s
@@ -576,7 +614,7 @@ def driven_system(ode: ReducedODE, t0: float, t_end: float) -> DrivenSystem:
         deriv = A * fact / np.where(tiny, 1.0, h)[None, :, None] ** np.arange(D + 1)
     chains = deriv.transpose(1, 2, 0).reshape(len(h), (D + 1) * r)  # [c, c', ..., c^(D)]
     m = n + (D + 1) * r + 1
-    J = ode.jac(t0, ode.y0).toarray()[:n, :n]
+    J = ode.motion_jacobian(t0)
     B = scale[:, None] * U  # sigma - sigma_ref = B c
     Jh = np.zeros((m, m))
     Jh[:n, :n] = J
@@ -654,6 +692,7 @@ class DrivenFlow(ExactFlow):
         # equal steps into blocks of columns (one evaluation of the network per block)
         nodes = len(GL_NODES)
         inc = np.zeros((2, len(self.group)))
+        steps = np.diff(self.t)
         block = max(1, 100_000 // max(self.W.shape[0], 1) // nodes)
         pending: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
 
@@ -662,7 +701,7 @@ class DrivenFlow(ExactFlow):
             tg = np.concatenate([p[1] for p in pending]).ravel()
             Wg = np.concatenate([p[2] for p in pending], axis=1).reshape(self.W.shape[0], -1)
             pd, ps = self._powers(tg, Wg)
-            hs = self.h[self.group[sel]]
+            hs = steps[sel]  # each step's own length (within GAP_RTOL of its group's)
             inc[0, sel] = (pd.reshape(-1, nodes) @ GL_WEIGHTS) * hs
             inc[1, sel] = (ps.reshape(-1, nodes) @ GL_WEIGHTS) * hs
             pending.clear()

@@ -469,6 +469,31 @@ class ReducedODE:
             self._jac_const = J
         return J
 
+    def motion_jacobian(self, t: float = 0.0) -> np.ndarray:
+        """The motion block of :meth:`jac` at ``t`` [s] and ``y0`` as a dense array
+        (n_motion, n_motion) [1/s, 1/s^2]: built dense for small networks, where the elements'
+        Jacobians are dense (the exact path asks for it once a run, and the sparse assembly
+        costs a millisecond at the size of the paper's models)."""
+        n = self.n_motion
+        tt = np.array([float(t)])
+        x, v, z, _ = self.complete(tt, self.y0[:, None])
+        Fu, jx, jv = self._u_jacobian(x, v, z, tt)
+        if not isinstance(jx, np.ndarray):
+            return self.jac(t, self.y0)[:n, :n].toarray()
+        Px, Pv = self._Px.toarray(), self._Pv.toarray()
+        if self.n1 + self.n0:
+            Z = self._Z
+            Ex, Ev = self._Eu
+            D = -np.linalg.solve(Fu[Z], jx[Z] @ Px + jv[Z] @ Pv)
+            Px, Pv = Px + Ex @ D, Pv + Ev @ D
+        dF = jx @ Px + jv @ Pv
+        r = self.roles
+        if self._m_diag is not None:
+            acc = dF[r.inertial] / self._m_diag[:, None]
+        else:
+            acc = self._M_lu.solve(dF[r.inertial])
+        return np.vstack([Pv[r.inertial], acc, Pv[self._S]])
+
     # -- outputs ---------------------------------------------------------------------------------
     def motion(self, t: np.ndarray, Y: np.ndarray, h: float = 1e-6):
         """(x, v, a, z) of every node at the k instants ``t`` with states ``Y`` (n_y, k).
