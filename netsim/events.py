@@ -16,6 +16,7 @@ in every bracket at once by the Illinois variant of regula falsi, down to ``XTOL
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -88,15 +89,28 @@ def brackets(vals: np.ndarray, direction: float) -> tuple[np.ndarray, np.ndarray
     """Indices (i, j) of consecutive significant samples between which ``vals`` changes sign
     in ``direction`` (+1 rising, -1 falling, 0 both)."""
     vals = np.asarray(vals, dtype=float)
-    floor = NOISE * max(float(np.max(np.abs(vals), initial=0.0)), 1e-300)
-    sig = np.flatnonzero(np.abs(vals) > floor)
-    if len(sig) < 2:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    sign = np.sign(vals[sig])
-    change = np.flatnonzero(sign[1:] != sign[:-1]) + 1
+    size = np.abs(vals)
+    floor = NOISE * max(float(np.max(size, initial=0.0)), 1e-300)
+    positive = vals > 0  # a significant sample is not zero
+    # between two significant samples of opposite signs the raw sign changes at least once:
+    # the brackets are the pairs of consecutive significant samples around the raw changes
+    raw = np.flatnonzero(positive[1:] != positive[:-1])
+    if len(raw) == 0:
+        return raw, raw
+    significant = size > floor
+    if np.all(significant[raw]) and np.all(significant[raw + 1]):
+        i, j = raw, raw + 1  # neighbours, both significant (a smooth function: all of them)
+    else:
+        sig = np.flatnonzero(significant)
+        k = np.unique(np.searchsorted(sig, raw, side="right"))  # sig[k - 1] <= raw < sig[k]
+        k = k[(k > 0) & (k < len(sig))]
+        i, j = sig[k - 1], sig[k]
+        opposite = positive[i] != positive[j]
+        i, j = i[opposite], j[opposite]
     if direction:
-        change = change[sign[change] == np.sign(direction)]
-    return sig[change - 1], sig[change]
+        along = positive[j] == (direction > 0)
+        i, j = i[along], j[along]
+    return i, j
 
 
 def illinois(
@@ -151,6 +165,42 @@ def illinois(
         side[k] = np.where(left, 1, -1)
     # the end with the smaller |f| (regula falsi may pin one end at the root)
     return np.where(np.abs(fa) <= np.abs(fb), a, b)
+
+
+def illinois_one(
+    f: Callable[[float], float],
+    a: float,
+    b: float,
+    fa: float,
+    fb: float,
+    xtol: float = XTOL,
+    max_iter: int = 200,
+) -> float:
+    """The root of f in one bracket [a, b], as :func:`illinois` finds it (the same steps), in
+    plain floats: for a few brackets, numpy's cost per call exceeds the arithmetic many times."""
+    tol = xtol * max(abs(b), b - a) + 1e-300
+    small = FTOL * max(abs(fa), abs(fb))
+    side = 0
+    for it in range(max_iter):
+        if not b - a > tol:
+            break
+        c = (a * fb - b * fa) / (fb - fa) if fb != fa else math.nan
+        if not math.isfinite(c) or c <= a or c >= b or it % 8 == 7:
+            c = 0.5 * (a + b)
+        fc = f(c)
+        if abs(fc) <= small:
+            return c  # both ends move to c, whose |f| is then the smaller
+        if (fc > 0) == (fa > 0) and (fc < 0) == (fa < 0):  # root in [c, b]
+            a, fa = c, fc
+            if side == 1:
+                fb = fb / 2
+            side = 1
+        else:
+            b, fb = c, fc
+            if side == -1:
+                fa = fa / 2
+            side = -1
+    return a if abs(fa) <= abs(fb) else b
 
 
 def locate_user(

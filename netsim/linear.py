@@ -318,22 +318,38 @@ class ExactFlow:
                 W[sl, hi] = values
         return W
 
-    def _steps_of(self, g: int) -> slice | np.ndarray:
-        """The steps of group ``g``: all of them (a slice, no copy) when there is one group."""
-        return slice(None) if len(self.h) == 1 else np.flatnonzero(self.group == g)
+    def sequence(self, c: np.ndarray) -> np.ndarray:
+        """The functional ``c w`` in time order at the first 7 sample points of every step (its
+        start and Gauss nodes) and at the end of the last: (7 steps + 1,)."""
+        S = len(self.group)
+        out = np.empty(7 * S + 1)
+        body = out[:-1].reshape(S, 7)
+        for g, props in enumerate(self._props):
+            cp = (c @ props[:7]).T  # (n+1, 7)
+            if len(self.h) == 1:
+                np.matmul(self.W[:, :-1].T, cp, out=body)
+            else:
+                sel = np.flatnonzero(self.group == g)
+                body[sel] = self.W[:, sel].T @ cp
+        out[-1] = c @ (self._props[self.group[-1]][-1] @ self.W[:, -2])
+        return out
 
-    def step_values(self, C: np.ndarray) -> np.ndarray:
-        """Functionals ``C w`` (rows of C) at the 8 sample points of every step: (r, steps, 8)."""
+    def step_values(self, C: np.ndarray, steps: np.ndarray | None = None) -> np.ndarray:
+        """Functionals ``C w`` (rows of C) at the 8 sample points of every step, or of the
+        steps ``steps`` (indices): (r, steps, 8)."""
         r, n1 = C.shape
-        starts = self.W[:, :-1]
         if len(self.h) == 1:
             CP = (C @ self._props[0]).reshape(-1, n1)  # (8 r, n+1): node j, row i at j r + i
-            return (CP @ starts).reshape(len(NODES), r, -1).transpose(1, 2, 0)
-        out = np.empty((r, len(self.group), len(NODES)))
-        for g, props in enumerate(self._props):
-            sel = self._steps_of(g)
-            CP = (C @ props).reshape(-1, n1)
-            out[:, sel, :] = (CP @ starts[:, sel]).reshape(len(NODES), r, -1).transpose(1, 2, 0)
+            W = self.W[:, :-1] if steps is None else self.W[:, steps]
+            return (CP @ W).reshape(len(NODES), r, -1).transpose(1, 2, 0)
+        steps = np.arange(len(self.group)) if steps is None else np.asarray(steps, dtype=np.int64)
+        out = np.empty((r, len(steps), len(NODES)))
+        groups = self.group[steps]
+        for g in np.unique(groups):
+            sel = np.flatnonzero(groups == g)
+            CP = (C @ self._props[g]).reshape(-1, n1)
+            vals = CP @ self.W[:, steps[sel]]
+            out[:, sel, :] = vals.reshape(len(NODES), r, -1).transpose(1, 2, 0)
         return out
 
     def _energies(self) -> np.ndarray:
@@ -352,7 +368,7 @@ class ExactFlow:
         block = max(1, BLOCK_VALUES // (nodes * na))
         for g, props in enumerate(self._props):
             GP = ls.G[act] @ props[1 : nodes + 1]  # (nodes, na, n+1)
-            every = np.arange(len(self.group))[self._steps_of(g)]
+            every = np.flatnonzero(self.group == g)
             for lo in range(0, len(every), block):
                 sel = every[lo : lo + block]
                 Ws = self.W[:, lo : lo + len(sel)] if len(self.h) == 1 else self.W[:, sel]

@@ -37,6 +37,7 @@ from netsim.events import (
     Transition,
     brackets,
     illinois,
+    illinois_one,
     locate_user,
 )
 from netsim.linear import (
@@ -67,6 +68,8 @@ SUBSAMPLES = 4  # event samples per time step of a solve_ivp run
 # largest value it takes over the run: below it, the function's sign is noise
 ROUND_OFF = 1e-13
 SAMPLE_VALUES = 4_000_000  # numbers sampled at once to locate a time-stepper's events
+FEW_BRACKETS = 16  # up to this many roots at once are refined in plain floats, not numpy
+_NODES, _BARY = NODES.tolist(), BARY.tolist()
 LOOSE_ENERGY = 1e-4  # an accepted result whose balance is worse than this gets a warning
 MAX_RHS_CALLS = 5_000_000  # right-hand sides of one run: beyond, the solver has stalled
 
@@ -532,15 +535,8 @@ def _run_exact(ode, t0, t_end, t_out, builtin, events) -> _Run:
         W, E = flow.at(np.array([horizon]))
         stop = [t0 + horizon, _y_of(ode, W, E, E0)[:, 0], []]
     if guards:
-        rows = _guard_rows(ode, ls)
-        g, dg = flow.step_values(np.vstack([rows, rows @ ls.Jh])).reshape(
-            2, len(guards), len(flow.group), -1
-        )
-        first = np.full(len(guards), np.inf)
-        for k in range(len(guards)):
-            times, _ = _roots_in_steps(flow, g[k], dg[k], g[k], -1.0)
-            if len(times):
-                first[k] = times[0]
+        found = _located(flow, _guard_rows(ode, ls), np.full(len(guards), -1.0))
+        first = np.array([times[0] if len(times) else np.inf for times, _, _ in found])
         t_stop = float(first.min())
         if t_stop < horizon:
             run_end = t_stop
@@ -568,12 +564,14 @@ def _run_exact(ode, t0, t_end, t_out, builtin, events) -> _Run:
         stop[0] = t0 + run_end
         run.stop = tuple(stop)
     rows = _functionals(ode, ls, builtin)  # (event function rows, value rows)
-    for ev, (g_row, val_row) in zip(builtin, rows):
-        # one event at a time: its samples are 3 x 8 floats a step
-        g, dg, val = flow.step_values(np.vstack([g_row, g_row @ ls.Jh, val_row]))
-        times, values = _roots_in_steps(flow, g, dg, val, ev.direction)
+    found = _located(
+        flow, np.array([g_row for g_row, _ in rows]), np.array([ev.direction for ev in builtin])
+    )
+    for ev, (_, val_row), (times, steps, tau) in zip(builtin, rows, found):
         keep = times <= run_end
-        _store(run, ev, times[keep] + t0, values[keep], flow, val_row, run_end, t0)
+        # the reported value on the same steps' interpolants (only those steps are sampled)
+        values = _interp(flow.step_values(val_row[None, :], steps[keep])[0], tau[keep])
+        _store(run, ev, times[keep] + t0, values, flow, val_row, run_end, t0)
     return run
 
 
@@ -627,46 +625,96 @@ def _functionals(ode, ls, builtin):
     return out
 
 
-def _roots_in_steps(flow: ExactFlow, g, dg, val, direction: float):
-    """Crossings of a functional sampled at the 8 points of every step (g, its derivative dg,
-    the reported value val: each (steps, 8)), refined on each step's interpolating polynomial
-    (exact to round-off on the exact flow).  The extrema of g (crossings of dg) join the
-    samples, so that a grazing pair of crossings closer than the samples is found too."""
-    S = g.shape[0]
-    u = (np.arange(S)[:, None] + NODES[None, :7]).ravel()  # step index + fraction
-    u = np.append(u, S)
-    seq_dg = np.concatenate([dg[:, :7].ravel(), dg[-1:, 7]])
-    seq_g = np.concatenate([g[:, :7].ravel(), g[-1:, 7]])
-    ue, _ = _refine_on_steps(u, seq_dg, dg, 0.0)
-    if len(ue):
-        se = np.minimum(np.floor(ue).astype(np.int64), S - 1)
-        ge = _interp(g[se], ue - se)
-        order = np.argsort(np.concatenate([u, ue]), kind="stable")
-        u, seq_g = np.concatenate([u, ue])[order], np.concatenate([seq_g, ge])[order]
-    ur, s = _refine_on_steps(u, seq_g, g, direction)
-    tau = ur - s
-    t = flow.t[s] + tau * (flow.t[s + 1] - flow.t[s])
-    return t, _interp(val[s], tau)
+def _located(flow: ExactFlow, rows: np.ndarray, directions: np.ndarray) -> list:
+    """Crossings on the flow of the functionals ``rows`` (of w) in ``directions`` (+1 rising,
+    -1 falling, 0 both), each sampled at the first 7 of the 8 points of every step
+    (:meth:`ExactFlow.sequence`) and refined on its step's interpolating polynomial (exact to
+    round-off on the exact flow).  A functional's extrema (crossings of its derivative, the
+    functional ``row @ Jh``) join its samples, so that a grazing pair of crossings closer than
+    the samples is found too.  As many functionals at once as ``SAMPLE_VALUES`` samples allow.
+    Per functional: (local times [s], steps, fractions of them)."""
+    S = len(flow.group)
+    u = np.append((np.arange(S)[:, None] + NODES[None, :7]).ravel(), S)  # step index + fraction
+    per = max(1, SAMPLE_VALUES // (2 * len(u)))
+    out: list = []
+    for lo in range(0, len(rows), per):
+        C, d = rows[lo : lo + per], directions[lo : lo + per]
+        dC = C @ flow.ls.Jh
+        extrema = _refine_on_steps(flow, [u] * len(C), [flow.sequence(c) for c in dC], dC, 0 * d)
+        us, seqs = [], []
+        for c, (ue, se) in zip(C, extrema):
+            seq = flow.sequence(c)
+            if len(ue):  # after the samples at the same place, as a stable sort puts them
+                at = np.searchsorted(u, ue, side="right")
+                ge = _interp(flow.step_values(c[None, :], se)[0], ue - se)
+                us.append(_inserted(u, at, ue))
+                seqs.append(_inserted(seq, at, ge))
+            else:
+                us.append(u)
+                seqs.append(seq)
+        for ur, s in _refine_on_steps(flow, us, seqs, C, d):
+            tau = ur - s
+            out.append((flow.t[s] + tau * (flow.t[s + 1] - flow.t[s]), s, tau))
+    return out
 
 
-def _refine_on_steps(u, seq, F, direction):
-    """Roots (as step index + fraction) of the functional whose samples at positions u are
-    seq, between adjacent samples of a sign change, on the steps' interpolants F (steps, 8)."""
-    S = F.shape[0]
-    i, j = brackets(seq, direction)
-    if len(i) == 0:
-        return np.zeros(0), np.zeros(0, dtype=np.int64)
-    # a bracket across samples hidden in the noise floor: take its last raw sign change
-    for k in np.flatnonzero(j - i > 1):
-        seg = seq[i[k] : j[k] + 1]
-        opposite = np.flatnonzero(np.sign(seg[:-1]) != np.sign(seg[-1]))
-        i[k] = i[k] + int(opposite[-1])
-        j[k] = i[k] + 1
-    s = np.minimum(np.floor(u[i]).astype(np.int64), S - 1)
-    lo, hi = u[i] - s, u[j] - s
-    G = F[s]
-    tau = illinois(lambda tt: _interp(G, tt), lo, hi, seq[i], seq[j])
-    return s + tau, s
+def _inserted(a: np.ndarray, at: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """``np.insert(a, at, values)`` for a few sorted places ``at``, in one copy."""
+    out = np.empty(len(a) + len(at))
+    prev = 0
+    for k, (p, value) in enumerate(zip(at.tolist(), values)):
+        out[prev + k : p + k] = a[prev:p]
+        out[p + k] = value
+        prev = p
+    out[prev + len(at) :] = a[prev:]
+    return out
+
+
+def _refine_on_steps(flow: ExactFlow, us: list, seqs: list, C: np.ndarray, directions) -> list:
+    """Roots (as step index + fraction) of every functional ``C[k]`` whose samples at positions
+    ``us[k]`` are ``seqs[k]``, between adjacent samples of a sign change in ``directions[k]``,
+    on the interpolants of the steps they fall in.  One Illinois iteration serves the brackets
+    of them all (each bracket converges as it would alone).  Per functional: (roots, steps)."""
+    S = len(flow.group)
+    parts = []
+    for k, (u, seq, direction) in enumerate(zip(us, seqs, directions)):
+        i, j = brackets(seq, direction)
+        # a bracket across samples hidden in the noise floor: take its last raw sign change
+        for m in np.flatnonzero(j - i > 1):
+            seg = seq[i[m] : j[m] + 1]
+            opposite = np.flatnonzero(np.sign(seg[:-1]) != np.sign(seg[-1]))
+            i[m] = i[m] + int(opposite[-1])
+            j[m] = i[m] + 1
+        s = np.minimum(np.floor(u[i]).astype(np.int64), S - 1)
+        parts.append((np.full(len(i), k), s, u[i] - s, u[j] - s, seq[i], seq[j]))
+    owner, s, lo, hi, f_lo, f_hi = (np.concatenate(p) for p in zip(*parts))
+    tau = lo
+    if len(owner):
+        G = np.vstack([flow.step_values(C[k][None, :], p[1])[0] for k, p in enumerate(parts)])
+        if len(owner) > FEW_BRACKETS:
+            tau = illinois(lambda tt: _interp(G, tt), lo, hi, f_lo, f_hi)
+        else:
+            tau = np.array(
+                [
+                    illinois_one(lambda x, F=F: _interp_one(F, x), *ends)
+                    for F, *ends in zip(G.tolist(), lo.tolist(), hi.tolist(), f_lo, f_hi)
+                ]
+            )
+    roots = s + tau
+    return [(roots[owner == k], s[owner == k]) for k in range(len(us))]
+
+
+def _interp_one(F: list[float], tau: float) -> float:
+    """:func:`_interp` of one row at one point, in plain floats."""
+    num = den = 0.0
+    for node, weight, value in zip(_NODES, _BARY, F):
+        d = tau - node
+        if d == 0.0:
+            return value
+        w = weight / d
+        num += w * value
+        den += w
+    return num / den
 
 
 def _interp(F: np.ndarray, tau: np.ndarray) -> np.ndarray:
