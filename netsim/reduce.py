@@ -23,7 +23,15 @@ from netsim.assemble import DAE
 from netsim.elements.base import small_dense
 from netsim.errors import ReductionError, SolverError
 from netsim.layout import StateLayout
-from netsim.structure import Roles, check_structure, classify, names_of, quoted
+from netsim.structure import (
+    MEMO_SIZE,
+    Roles,
+    check_structure,
+    classify,
+    names_of,
+    quoted,
+    roles_key,
+)
 
 
 class _Singular(Exception):
@@ -86,40 +94,12 @@ class ReducedODE:
         # nodes whose velocity complete() does not give (it is a derivative along the motion)
         self._implicit = np.concatenate([r.algebraic, r.roots, self._mem_nodes])
         # Mass matrix of inertial nodes: diagonal unless inerters couple nodes.
-        M_II = dae.M[r.inertial][:, r.inertial].tocsc()
-        off_diag = (M_II - sp.diags(M_II.diagonal())).count_nonzero()
-        self._m_diag = M_II.diagonal() if off_diag == 0 else None
-        self._M_lu = None if off_diag == 0 else _factor_mass(dae, r.inertial, M_II)
+        self._m_diag, M_II = _inertial_mass(dae.M, r.inertial)
+        self._M_lu = None if M_II is None else _factor_mass(dae, r.inertial, M_II)
         self._alg_power = _check_algebraic_attachments(dae, r, self._implicit)
         # Selection matrices from y (motion part) and u to full node vectors.
-        iy = np.arange(self.n_motion)
-        self._Px = sp.csr_matrix(
-            (
-                np.ones(self.nI + self.nS),
-                (
-                    np.concatenate([r.inertial, S]),
-                    np.concatenate([iy[: self.nI], iy[2 * self.nI :]]),
-                ),
-            ),
-            shape=(n, self.n_motion),
-        )
-        self._Pv = sp.csr_matrix(
-            (np.ones(self.nI), (r.inertial, iy[self.nI : 2 * self.nI])), shape=(n, self.n_motion)
-        )
+        self._Px, self._Pv, self._Eu_x, self._Eu_v, self._Eu = _selections(r, n)
         nu = self.nS + self.nR + self.n0
-        xR = self.nS + np.arange(self.nR)
-        self._Eu_x = sp.csr_matrix(
-            (
-                np.ones(self.nR + len(self._mem) + self.n0),
-                (
-                    np.concatenate([r.roots, self._mem_nodes, r.algebraic]),
-                    np.concatenate([xR, xR[self._mem_root], self.n1 + np.arange(self.n0)]),
-                ),
-            ),
-            shape=(n, nu),
-        )
-        self._Eu_v = sp.csr_matrix((np.ones(self.nS), (S, np.arange(self.nS))), shape=(n, nu))
-        self._Eu = (small_dense(self._Eu_x), small_dense(self._Eu_v))
         self._u_lu = None
         self._u_lu_regular = None
         self._Fu = None  # dF/du (all nodes), constant for linear networks
@@ -529,6 +509,65 @@ class ReducedODE:
             xm = self.complete(t - h, Y - h * f)[0]
             v[imp] = (xp[imp] - xm[imp]) / (2 * h)
         return v
+
+
+_SELECTIONS: dict[tuple, tuple] = {}  # by roles: their selection matrices (see _selections)
+
+
+def _selections(r: Roles, n: int) -> tuple:
+    """(Px, Pv, Eu_x, Eu_v, (Eu_x, Eu_v) dense when small) of roles ``r`` on ``n`` nodes: the
+    maps from the motion states and from the zero-mass unknowns u to every node's position and
+    velocity.  They depend on the roles only: computed once per roles (a sweep's variants
+    share them; nobody writes into them)."""
+    key = (n, *roles_key(r))
+    found = _SELECTIONS.get(key)
+    if found is not None:
+        return found
+    S = r.first_order_states
+    nI, nS, nR, n0 = len(r.inertial), len(S), len(r.roots), len(r.algebraic)
+    n1 = len(r.first_order)
+    n_motion = 2 * nI + nS
+    mem_nodes = S[r.root_of[S] >= 0]
+    mem_root = np.searchsorted(r.roots, r.root_of[mem_nodes])
+    iy = np.arange(n_motion)
+    Px = sp.csr_matrix(
+        (
+            np.ones(nI + nS),
+            (np.concatenate([r.inertial, S]), np.concatenate([iy[:nI], iy[2 * nI :]])),
+        ),
+        shape=(n, n_motion),
+    )
+    Pv = sp.csr_matrix((np.ones(nI), (r.inertial, iy[nI : 2 * nI])), shape=(n, n_motion))
+    nu = nS + nR + n0
+    xR = nS + np.arange(nR)
+    Eu_x = sp.csr_matrix(
+        (
+            np.ones(nR + len(mem_nodes) + n0),
+            (
+                np.concatenate([r.roots, mem_nodes, r.algebraic]),
+                np.concatenate([xR, xR[mem_root], n1 + np.arange(n0)]),
+            ),
+        ),
+        shape=(n, nu),
+    )
+    Eu_v = sp.csr_matrix((np.ones(nS), (S, np.arange(nS))), shape=(n, nu))
+    found = (Px, Pv, Eu_x, Eu_v, (small_dense(Eu_x), small_dense(Eu_v)))
+    if len(_SELECTIONS) >= MEMO_SIZE:
+        _SELECTIONS.pop(next(iter(_SELECTIONS)))
+    _SELECTIONS[key] = found
+    return found
+
+
+def _inertial_mass(M: sp.csr_matrix, inertial: np.ndarray):
+    """(diagonal of the inertial nodes' mass matrix [kg], None) when it is diagonal (no inerter
+    joins two of them), else (None, the matrix as CSC)."""
+    coo = M.tocoo()
+    on = np.zeros(M.shape[0], dtype=bool)
+    on[inertial] = True
+    coupled = (coo.row != coo.col) & (coo.data != 0) & on[coo.row] & on[coo.col]
+    if not coupled.any():
+        return M.diagonal()[inertial], None
+    return None, M[inertial][:, inertial].tocsc()
 
 
 def _factor_mass(dae: DAE, inertial: np.ndarray, M_II: sp.csc_matrix):

@@ -26,7 +26,7 @@ Networks whose balances cannot determine their unknowns are refused with the nod
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -149,13 +149,42 @@ def quoted(names: list[str], limit: int = 8) -> str:
     return shown + (f" and {len(names) - limit} more" if len(names) > limit else "")
 
 
+MEMO_SIZE = 256  # structures remembered as accepted (the variants of a sweep share one)
+_ACCEPTED: dict[tuple, None] = {}
+
+
+def roles_key(roles: Roles) -> tuple:
+    """The roles as a hashable value (equal roles, equal keys)."""
+    return tuple(getattr(roles, f.name).tobytes() for f in fields(roles))
+
+
+def _pattern(mat: sp.csr_matrix) -> tuple[bytes, bytes, bytes]:
+    """Where a sparse matrix is not zero, as bytes."""
+    mat = sp.csr_matrix(mat)
+    return mat.indptr.tobytes(), mat.indices.tobytes(), (mat.data != 0).tobytes()
+
+
 def check_structure(dae: DAE, roles: Roles) -> None:
     """Refuse networks whose zero-mass balances cannot determine their unknowns.
 
     Raises ReductionError naming the nodes: zero-mass nodes with nothing attached, floating
     subnetworks without mass or fixed node, and structurally singular balances (found by a
-    maximum matching of zero-mass balances to unknowns).
+    maximum matching of zero-mass balances to unknowns).  The answer depends only on the
+    structure (which balances involve which quantities, where the masses are) and the roles:
+    a structure accepted once is accepted again without the graph work (a sweep's variants,
+    whose numbers differ, share it).
     """
+    key = (dae.n_nodes, *_pattern(dae.depends_x), *_pattern(dae.depends_v), *_pattern(dae.M))
+    key += roles_key(roles)
+    if key in _ACCEPTED:
+        return
+    _check_structure(dae, roles)
+    if len(_ACCEPTED) >= MEMO_SIZE:
+        _ACCEPTED.pop(next(iter(_ACCEPTED)))
+    _ACCEPTED[key] = None
+
+
+def _check_structure(dae: DAE, roles: Roles) -> None:
     n = dae.n_nodes
     Z = roles.zero_mass
     touched = (dae.depends_x + dae.depends_v).astype(bool)
