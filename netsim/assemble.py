@@ -722,6 +722,7 @@ def _assemble(net: Network) -> DAE:
         size = g.n_states * len(g)
         slices.append((g, slice(start, start + size)))
         start += size
+    dx, dv = _structure(groups, n)  # contracted below, once the links are known
     dae = DAE(
         name=net.name,
         node_names=names,
@@ -733,8 +734,8 @@ def _assemble(net: Network) -> DAE:
         v0_given=v0_given,
         groups=groups,
         M=M.tocsr(),
-        depends_x=sp.csr_matrix((n, n), dtype=bool),
-        depends_v=sp.csr_matrix((n, n), dtype=bool),
+        depends_x=dx,
+        depends_v=dv,
         element_slices=slices,
         prescribed={i: nd.prescribed for i, nd in enumerate(nodes) if nd.prescribed is not None},
         links=links,
@@ -746,6 +747,6 @@ def _assemble(net: Network) -> DAE:
         dae = dae.rejoined(x_start)
         P = dae.links.P
         dae.x0_given, dae.v0_given = ((P.T @ g.astype(float)) > 0 for g in given_raw)
-    dae.depends_x, dae.depends_v = dae._contracted(*_structure(groups, n))
+    dae.depends_x, dae.depends_v = dae._contracted(dx, dv)
     dae.bind_links()
     return dae

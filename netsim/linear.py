@@ -274,7 +274,7 @@ class ExactFlow:
 
     def _propagators(self, h: float) -> np.ndarray:
         """expm(Jh h tau) at the sample points tau of NODES (8, n+1, n+1)."""
-        return np.stack([scipy.linalg.expm(self.ls.Jh * (h * tau)) for tau in NODES])
+        return scipy.linalg.expm(self.ls.Jh[None, :, :] * (h * NODES)[:, None, None])
 
     def _propagate(self, w0: np.ndarray, resets: dict[int, tuple[slice, np.ndarray]] | None = None):
         """States at every grid point from ``w0``; ``resets``: at grid point k, rows ``sl`` of
@@ -334,22 +334,18 @@ class ExactFlow:
         out[-1] = c @ (self._props[self.group[-1]][-1] @ self.W[:, -2])
         return out
 
-    def step_values(self, C: np.ndarray, steps: np.ndarray | None = None) -> np.ndarray:
-        """Functionals ``C w`` (rows of C) at the 8 sample points of every step, or of the
-        steps ``steps`` (indices): (r, steps, 8)."""
-        r, n1 = C.shape
+    def samples(self, C: np.ndarray, steps: np.ndarray) -> np.ndarray:
+        """The functionals ``C[k] w`` (C: (K, n+1), or one row for all) at the 8 sample points
+        of the steps ``steps[k]`` (K,): (K, 8)."""
+        steps = np.asarray(steps, dtype=np.int64)
+        C = np.broadcast_to(C, (len(steps), self.W.shape[0]))
         if len(self.h) == 1:
-            CP = (C @ self._props[0]).reshape(-1, n1)  # (8 r, n+1): node j, row i at j r + i
-            W = self.W[:, :-1] if steps is None else self.W[:, steps]
-            return (CP @ W).reshape(len(NODES), r, -1).transpose(1, 2, 0)
-        steps = np.arange(len(self.group)) if steps is None else np.asarray(steps, dtype=np.int64)
-        out = np.empty((r, len(steps), len(NODES)))
+            return np.einsum("kn,jnk->kj", C, self._props[0] @ self.W[:, steps])
+        out = np.empty((len(steps), len(NODES)))
         groups = self.group[steps]
         for g in np.unique(groups):
             sel = np.flatnonzero(groups == g)
-            CP = (C @ self._props[g]).reshape(-1, n1)
-            vals = CP @ self.W[:, steps[sel]]
-            out[:, sel, :] = vals.reshape(len(NODES), r, -1).transpose(1, 2, 0)
+            out[sel] = np.einsum("kn,jnk->kj", C[sel], self._props[g] @ self.W[:, steps[sel]])
         return out
 
     def _energies(self) -> np.ndarray:
@@ -408,6 +404,8 @@ def _group_steps(sub: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Distinct step lengths and each step's group: a group holds the steps within GAP_RTOL
     of its shortest (not a chain of neighbours each that close: its steps stay that close to
     its mean length, which :meth:`ExactFlow._propagate` makes good)."""
+    if len(sub) and sub.max() <= sub.min() * (1 + GAP_RTOL):  # a uniform grid: one group
+        return np.array([sub.mean()]), np.zeros(len(sub), dtype=np.int64)
     order = np.argsort(sub, kind="stable")
     s = sub[order]
     ids = np.empty(len(s), dtype=np.int64)

@@ -570,7 +570,7 @@ def _run_exact(ode, t0, t_end, t_out, builtin, events) -> _Run:
     for ev, (_, val_row), (times, steps, tau) in zip(builtin, rows, found):
         keep = times <= run_end
         # the reported value on the same steps' interpolants (only those steps are sampled)
-        values = _interp(flow.step_values(val_row[None, :], steps[keep])[0], tau[keep])
+        values = _interp(flow.samples(val_row, steps[keep]), tau[keep])
         _store(run, ev, times[keep] + t0, values, flow, val_row, run_end, t0)
     return run
 
@@ -633,29 +633,44 @@ def _located(flow: ExactFlow, rows: np.ndarray, directions: np.ndarray) -> list:
     functional ``row @ Jh``) join its samples, so that a grazing pair of crossings closer than
     the samples is found too.  As many functionals at once as ``SAMPLE_VALUES`` samples allow.
     Per functional: (local times [s], steps, fractions of them)."""
-    S = len(flow.group)
-    u = np.append((np.arange(S)[:, None] + NODES[None, :7]).ravel(), S)  # step index + fraction
-    per = max(1, SAMPLE_VALUES // (2 * len(u)))
+    per = max(1, SAMPLE_VALUES // (14 * len(flow.group) + 2))
+    none = (np.zeros(0, dtype=np.int64), np.zeros(0))
     out: list = []
     for lo in range(0, len(rows), per):
         C, d = rows[lo : lo + per], directions[lo : lo + per]
         dC = C @ flow.ls.Jh
-        extrema = _refine_on_steps(flow, [u] * len(C), [flow.sequence(c) for c in dC], dC, 0 * d)
-        us, seqs = [], []
+        extrema = _refine_on_steps(flow, [flow.sequence(c) for c in dC], [none] * len(C), dC, 0 * d)
+        seqs, extra = [], []
         for c, (ue, se) in zip(C, extrema):
             seq = flow.sequence(c)
             if len(ue):  # after the samples at the same place, as a stable sort puts them
-                at = np.searchsorted(u, ue, side="right")
-                ge = _interp(flow.step_values(c[None, :], se)[0], ue - se)
-                us.append(_inserted(u, at, ue))
-                seqs.append(_inserted(seq, at, ge))
+                # samples at or before each: 7 a step before its own, then its own and the
+                # next step's first (an extremum at the step's end) where they are not after
+                nodes = se[:, None] + np.append(NODES[:7], 1.0)[None, :]
+                at = 7 * se + np.sum(nodes <= ue[:, None], axis=1)
+                seq = _inserted(seq, at, _interp(flow.samples(c, se), ue - se))
+                extra.append((at + np.arange(len(at)), ue))
             else:
-                us.append(u)
-                seqs.append(seq)
-        for ur, s in _refine_on_steps(flow, us, seqs, C, d):
+                extra.append(none)
+            seqs.append(seq)
+        for ur, s in _refine_on_steps(flow, seqs, extra, C, d):
             tau = ur - s
             out.append((flow.t[s] + tau * (flow.t[s + 1] - flow.t[s]), s, tau))
     return out
+
+
+def _sample_positions(p: np.ndarray, extra=None) -> np.ndarray:
+    """Positions (step index + fraction of it) of the samples ``p`` of a functional's
+    sequence: sample 7 k + j is node j of step k (the last, 7 S, the end of the run); with
+    ``extra`` = (places, positions) of samples inserted into the sequence, those count too."""
+    p = np.asarray(p, dtype=np.int64)
+    if extra is not None and len(extra[0]):
+        places, where = extra
+        k = np.searchsorted(places, p)
+        hit = places[np.minimum(k, len(places) - 1)] == p
+        base = _sample_positions(p - k)
+        return np.where(hit, where[np.minimum(k, len(where) - 1)], base)
+    return (p // 7) + NODES[p % 7]
 
 
 def _inserted(a: np.ndarray, at: np.ndarray, values: np.ndarray) -> np.ndarray:
@@ -670,14 +685,15 @@ def _inserted(a: np.ndarray, at: np.ndarray, values: np.ndarray) -> np.ndarray:
     return out
 
 
-def _refine_on_steps(flow: ExactFlow, us: list, seqs: list, C: np.ndarray, directions) -> list:
-    """Roots (as step index + fraction) of every functional ``C[k]`` whose samples at positions
-    ``us[k]`` are ``seqs[k]``, between adjacent samples of a sign change in ``directions[k]``,
-    on the interpolants of the steps they fall in.  One Illinois iteration serves the brackets
-    of them all (each bracket converges as it would alone).  Per functional: (roots, steps)."""
+def _refine_on_steps(flow: ExactFlow, seqs: list, extra: list, C: np.ndarray, directions) -> list:
+    """Roots (as step index + fraction) of every functional ``C[k]`` whose samples are
+    ``seqs[k]`` (at the positions :func:`_sample_positions` gives, with the inserted samples
+    ``extra[k]``), between adjacent samples of a sign change in ``directions[k]``, on the
+    interpolants of the steps they fall in.  One Illinois iteration serves the brackets of them
+    all (each bracket converges as it would alone).  Per functional: (roots, steps)."""
     S = len(flow.group)
     parts = []
-    for k, (u, seq, direction) in enumerate(zip(us, seqs, directions)):
+    for k, (seq, more, direction) in enumerate(zip(seqs, extra, directions)):
         i, j = brackets(seq, direction)
         # a bracket across samples hidden in the noise floor: take its last raw sign change
         for m in np.flatnonzero(j - i > 1):
@@ -685,12 +701,13 @@ def _refine_on_steps(flow: ExactFlow, us: list, seqs: list, C: np.ndarray, direc
             opposite = np.flatnonzero(np.sign(seg[:-1]) != np.sign(seg[-1]))
             i[m] = i[m] + int(opposite[-1])
             j[m] = i[m] + 1
-        s = np.minimum(np.floor(u[i]).astype(np.int64), S - 1)
-        parts.append((np.full(len(i), k), s, u[i] - s, u[j] - s, seq[i], seq[j]))
+        ui, uj = _sample_positions(i, more), _sample_positions(j, more)
+        s = np.minimum(np.floor(ui).astype(np.int64), S - 1)
+        parts.append((np.full(len(i), k), s, ui - s, uj - s, seq[i], seq[j]))
     owner, s, lo, hi, f_lo, f_hi = (np.concatenate(p) for p in zip(*parts))
     tau = lo
     if len(owner):
-        G = np.vstack([flow.step_values(C[k][None, :], p[1])[0] for k, p in enumerate(parts)])
+        G = flow.samples(C[owner], s)
         if len(owner) > FEW_BRACKETS:
             tau = illinois(lambda tt: _interp(G, tt), lo, hi, f_lo, f_hi)
         else:
@@ -701,7 +718,7 @@ def _refine_on_steps(flow: ExactFlow, us: list, seqs: list, C: np.ndarray, direc
                 ]
             )
     roots = s + tau
-    return [(roots[owner == k], s[owner == k]) for k in range(len(us))]
+    return [(roots[owner == k], s[owner == k]) for k in range(len(seqs))]
 
 
 def _interp_one(F: list[float], tau: float) -> float:

@@ -57,6 +57,7 @@ types through the ``netsim.elements`` entry-point group; see :func:`element_type
 from __future__ import annotations
 
 import difflib
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -288,13 +289,23 @@ class TwoNodeElement(Element):
     ) -> None:
         super().__init__(names, nodes, params, n_nodes)
         n = len(names)
-        rows = np.repeat(np.arange(n), 2)
-        cols = nodes[:, :2].ravel()
-        vals = np.tile([1.0, -1.0], n)
         # A maps node positions to deflections: d = A @ x.  Node forces are -A.T @ f.
-        self.A_sparse = sp.csr_matrix((vals, (rows, cols)), shape=(n, n_nodes))
-        self.A = small_dense(self.A_sparse)
-        self.AT = small_dense(self.A_sparse.T.tocsr())
+        if max(n, n_nodes) <= DENSE_LIMIT:  # small: dense from the start, as small_dense gives
+            own = np.arange(n)
+            self.A = np.zeros((n, n_nodes))
+            self.A[own, nodes[:, 0]] = 1.0
+            self.A[own, nodes[:, 1]] -= 1.0
+            self.AT = self.A.T.copy()
+        else:
+            rows = np.repeat(np.arange(n), 2)
+            vals = np.tile([1.0, -1.0], n)
+            self.A = sp.csr_matrix((vals, (rows, nodes[:, :2].ravel())), shape=(n, n_nodes))
+            self.AT = self.A.T.tocsr()
+
+    @functools.cached_property
+    def A_sparse(self) -> sp.csr_matrix:
+        """``A`` as a sparse matrix (n_instances, n_nodes)."""
+        return sp.csr_matrix(self.A)
 
     def law(self, d: np.ndarray, rate: np.ndarray, z: np.ndarray, t: np.ndarray) -> np.ndarray:
         """Force [N] (compression positive) from deflection [m] and rate [m/s], (n, k)."""
