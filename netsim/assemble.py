@@ -46,6 +46,7 @@ from netsim.bulk import paused_gc
 from netsim.elements.base import DENSE_LIMIT, Element
 from netsim.elements.rigid import RigidLink
 from netsim.errors import NetsimError, ReductionError
+from netsim.memo import StructureMemo
 from netsim.network import Network
 
 
@@ -405,17 +406,40 @@ def _structure(
 ) -> tuple[sp.csr_matrix, sp.csr_matrix]:
     """Which node quantities each node's balance involves, from what the elements declare:
     per instance in their present modes, or (``every_mode``) their type's flags."""
+    flags = [
+        tuple(
+            np.asarray(f, dtype=bool)
+            for f in (
+                (np.full(len(g), g.deflection_dependent), np.full(len(g), g.rate_dependent))
+                if every_mode
+                else g.depends()
+            )
+        )
+        for g in groups
+    ]
+    # a sweep's variants share their structure: built once (netsim.memo), read-only after
+    return _STRUCTURES(
+        n,
+        lambda: (
+            n,
+            *(
+                (g.nodes.shape, g.nodes.tobytes(), *(f.tobytes() for f in fl))
+                for g, fl in zip(groups, flags)
+            ),
+        ),
+        lambda: _build_structure(groups, flags, n),
+    )
+
+
+_STRUCTURES: StructureMemo[tuple[sp.csr_matrix, sp.csr_matrix]] = StructureMemo()
+
+
+def _build_structure(groups: list[Element], flags: list, n: int):
     rows: dict[str, list[np.ndarray]] = {"x": [], "v": []}
     cols: dict[str, list[np.ndarray]] = {"x": [], "v": []}
-    for g in groups:
+    for g, (fx, fv) in zip(groups, flags):
         ports = g.nodes.shape[1]
-        if every_mode:
-            acts = {
-                "x": np.full(len(g), g.deflection_dependent),
-                "v": np.full(len(g), g.rate_dependent),
-            }
-        else:
-            acts = dict(zip("xv", g.depends()))
+        acts = {"x": fx, "v": fv}
         for key, on in acts.items():
             nodes = g.nodes[on]
             if len(nodes) == 0:
@@ -685,7 +709,8 @@ def _assemble(net: Network) -> DAE:
     mass = np.array([nd.mass for nd in nodes])
     groups = _group_elements(net, index)
     n = len(names)
-    M = sp.diags(mass).tocsr()
+    on = np.flatnonzero(mass)  # the diagonal mass matrix, its zeros left out
+    M = sp.csr_matrix((mass[on], on, np.concatenate([[0], np.cumsum(mass != 0)])), shape=(n, n))
     for g in groups:
         stamp = g.mass_matrix()
         if stamp is not None:

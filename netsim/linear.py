@@ -381,6 +381,8 @@ class ExactFlow:
     def at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(W, E) at arbitrary times in the run: exact, from the grid point at or below."""
         times = np.asarray(times, dtype=float)
+        if len(times) == len(self.t) and np.array_equal(times, self.t):  # the grid itself
+            return self.W.copy(), self.E.copy()
         k = np.clip(np.searchsorted(self.t, times, side="right") - 1, 0, len(self.t) - 1)
         W = self.W[:, k].copy()
         E = self.E[:, k].copy()

@@ -12,8 +12,6 @@ integrated with the motion, so the balance is as accurate as the motion.
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 import scipy.linalg
 import scipy.sparse as sp
@@ -23,8 +21,8 @@ from netsim.assemble import DAE
 from netsim.elements.base import small_dense
 from netsim.errors import ReductionError, SolverError
 from netsim.layout import StateLayout
+from netsim.memo import StructureMemo
 from netsim.structure import (
-    MEMO_SIZE,
     Roles,
     check_structure,
     classify,
@@ -39,15 +37,16 @@ class _Singular(Exception):
 
 
 class DenseLU:
-    """LU factors of a small dense matrix with the ``solve`` method of SuperLU."""
+    """LU factors of a small dense matrix with the ``solve`` method of SuperLU (LAPACK's getrf
+    and getrs called directly: scipy.linalg's wrappers cost several times the work at the size
+    of the zero-mass balances)."""
 
     def __init__(self, a: np.ndarray) -> None:
-        with warnings.catch_warnings():  # a singular matrix is diagnosed by the caller
-            warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
-            self.lu, self.piv = scipy.linalg.lu_factor(a, check_finite=False)
+        # a singular matrix (info > 0) is diagnosed by the caller, from the factor's diagonal
+        self.lu, self.piv, _ = scipy.linalg.lapack.dgetrf(np.asarray(a, dtype=float))
 
     def solve(self, b: np.ndarray) -> np.ndarray:
-        return scipy.linalg.lu_solve((self.lu, self.piv), b, check_finite=False)
+        return scipy.linalg.lapack.dgetrs(self.lu, self.piv, np.asarray(b, dtype=float))[0]
 
 
 class ReducedODE:
@@ -175,7 +174,7 @@ class ReducedODE:
     def _u_jacobian(self, x, v, z, t):
         jx, jv = self.dae.jacobians(x, v, z, t)
         if isinstance(jx, np.ndarray):  # a small network: the selections are dense too
-            Ex, Ev = self._Eu
+            Ex, Ev = self._Eu[:2]
             return jx @ Ex + jv @ Ev, jx, jv
         return (jx @ self._Eu_x + jv @ self._Eu_v).tocsr(), jx, jv
 
@@ -460,10 +459,9 @@ class ReducedODE:
         Fu, jx, jv = self._u_jacobian(x, v, z, tt)
         if not isinstance(jx, np.ndarray):
             return self.jac(t, self.y0)[:n, :n].toarray()
-        Px, Pv = self._Px.toarray(), self._Pv.toarray()
+        Ex, Ev, Px, Pv = (m.toarray() if sp.issparse(m) else m for m in self._Eu)
         if self.n1 + self.n0:
             Z = self._Z
-            Ex, Ev = self._Eu
             D = -np.linalg.solve(Fu[Z], jx[Z] @ Px + jv[Z] @ Pv)
             Px, Pv = Px + Ex @ D, Pv + Ev @ D
         dF = jx @ Px + jv @ Pv
@@ -511,18 +509,18 @@ class ReducedODE:
         return v
 
 
-_SELECTIONS: dict[tuple, tuple] = {}  # by roles: their selection matrices (see _selections)
+_SELECTIONS: StructureMemo[tuple] = StructureMemo()  # by roles (see _selections)
 
 
 def _selections(r: Roles, n: int) -> tuple:
-    """(Px, Pv, Eu_x, Eu_v, (Eu_x, Eu_v) dense when small) of roles ``r`` on ``n`` nodes: the
-    maps from the motion states and from the zero-mass unknowns u to every node's position and
-    velocity.  They depend on the roles only: computed once per roles (a sweep's variants
-    share them; nobody writes into them)."""
-    key = (n, *roles_key(r))
-    found = _SELECTIONS.get(key)
-    if found is not None:
-        return found
+    """(Px, Pv, Eu_x, Eu_v, (Eu_x, Eu_v, Px, Pv) dense when small) of roles ``r`` on ``n``
+    nodes: the maps from the motion states and from the zero-mass unknowns u to every node's
+    position and velocity.  They depend on the roles only: built once per roles
+    (:mod:`netsim.memo`: a sweep's variants share them; nobody writes into them)."""
+    return _SELECTIONS(n, lambda: (n, *roles_key(r)), lambda: _build_selections(r, n))
+
+
+def _build_selections(r: Roles, n: int) -> tuple:
     S = r.first_order_states
     nI, nS, nR, n0 = len(r.inertial), len(S), len(r.roots), len(r.algebraic)
     n1 = len(r.first_order)
@@ -551,22 +549,22 @@ def _selections(r: Roles, n: int) -> tuple:
         shape=(n, nu),
     )
     Eu_v = sp.csr_matrix((np.ones(nS), (S, np.arange(nS))), shape=(n, nu))
-    found = (Px, Pv, Eu_x, Eu_v, (small_dense(Eu_x), small_dense(Eu_v)))
-    if len(_SELECTIONS) >= MEMO_SIZE:
-        _SELECTIONS.pop(next(iter(_SELECTIONS)))
-    _SELECTIONS[key] = found
-    return found
+    return Px, Pv, Eu_x, Eu_v, tuple(small_dense(m) for m in (Eu_x, Eu_v, Px, Pv))
 
 
 def _inertial_mass(M: sp.csr_matrix, inertial: np.ndarray):
     """(diagonal of the inertial nodes' mass matrix [kg], None) when it is diagonal (no inerter
     joins two of them), else (None, the matrix as CSC)."""
-    coo = M.tocoo()
-    on = np.zeros(M.shape[0], dtype=bool)
+    M = M.tocsr()
+    n = M.shape[0]
+    rows, cols = np.repeat(np.arange(n), np.diff(M.indptr)), M.indices
+    on = np.zeros(n, dtype=bool)
     on[inertial] = True
-    coupled = (coo.row != coo.col) & (coo.data != 0) & on[coo.row] & on[coo.col]
+    coupled = (rows != cols) & (M.data != 0) & on[rows] & on[cols]
     if not coupled.any():
-        return M.diagonal()[inertial], None
+        diagonal = np.zeros(n)
+        np.add.at(diagonal, rows[rows == cols], M.data[rows == cols])
+        return diagonal[inertial], None
     return None, M[inertial][:, inertial].tocsc()
 
 

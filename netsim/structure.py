@@ -34,6 +34,7 @@ import scipy.sparse.csgraph as csgraph
 
 from netsim.assemble import DAE
 from netsim.errors import ReductionError
+from netsim.memo import StructureMemo
 
 
 @dataclass(frozen=True)
@@ -149,8 +150,7 @@ def quoted(names: list[str], limit: int = 8) -> str:
     return shown + (f" and {len(names) - limit} more" if len(names) > limit else "")
 
 
-MEMO_SIZE = 256  # structures remembered as accepted (the variants of a sweep share one)
-_ACCEPTED: dict[tuple, None] = {}
+_ACCEPTED: StructureMemo[bool] = StructureMemo()  # structures check_structure accepted
 
 
 def roles_key(roles: Roles) -> tuple:
@@ -160,7 +160,7 @@ def roles_key(roles: Roles) -> tuple:
 
 def _pattern(mat: sp.csr_matrix) -> tuple[bytes, bytes, bytes]:
     """Where a sparse matrix is not zero, as bytes."""
-    mat = sp.csr_matrix(mat)
+    mat = mat if mat.format == "csr" else mat.tocsr()
     return mat.indptr.tobytes(), mat.indices.tobytes(), (mat.data != 0).tobytes()
 
 
@@ -174,14 +174,17 @@ def check_structure(dae: DAE, roles: Roles) -> None:
     a structure accepted once is accepted again without the graph work (a sweep's variants,
     whose numbers differ, share it).
     """
-    key = (dae.n_nodes, *_pattern(dae.depends_x), *_pattern(dae.depends_v), *_pattern(dae.M))
-    key += roles_key(roles)
-    if key in _ACCEPTED:
-        return
-    _check_structure(dae, roles)
-    if len(_ACCEPTED) >= MEMO_SIZE:
-        _ACCEPTED.pop(next(iter(_ACCEPTED)))
-    _ACCEPTED[key] = None
+    _ACCEPTED(
+        dae.n_nodes,
+        lambda: (
+            dae.n_nodes,
+            *_pattern(dae.depends_x),
+            *_pattern(dae.depends_v),
+            *_pattern(dae.M),
+            *roles_key(roles),
+        ),
+        lambda: _check_structure(dae, roles) or True,
+    )
 
 
 def _check_structure(dae: DAE, roles: Roles) -> None:
