@@ -89,19 +89,17 @@ def brackets(vals: np.ndarray, direction: float) -> tuple[np.ndarray, np.ndarray
     """Indices (i, j) of consecutive significant samples between which ``vals`` changes sign
     in ``direction`` (+1 rising, -1 falling, 0 both)."""
     vals = np.asarray(vals, dtype=float)
-    size = np.abs(vals)
-    floor = NOISE * max(float(np.max(size, initial=0.0)), 1e-300)
     positive = vals > 0  # a significant sample is not zero
     # between two significant samples of opposite signs the raw sign changes at least once:
     # the brackets are the pairs of consecutive significant samples around the raw changes
     raw = np.flatnonzero(positive[1:] != positive[:-1])
     if len(raw) == 0:
         return raw, raw
-    significant = size > floor
-    if np.all(significant[raw]) and np.all(significant[raw + 1]):
+    floor = NOISE * max(float(vals.max()), -float(vals.min()), 1e-300)
+    if np.all(np.abs(vals[raw]) > floor) and np.all(np.abs(vals[raw + 1]) > floor):
         i, j = raw, raw + 1  # neighbours, both significant (a smooth function: all of them)
     else:
-        sig = np.flatnonzero(significant)
+        sig = np.flatnonzero(np.abs(vals) > floor)
         k = np.unique(np.searchsorted(sig, raw, side="right"))  # sig[k - 1] <= raw < sig[k]
         k = k[(k > 0) & (k < len(sig))]
         i, j = sig[k - 1], sig[k]

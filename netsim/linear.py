@@ -43,6 +43,7 @@ TINY = 1e-16  # a mode below this fraction of its scale is dead: nothing can see
 MIN_STEPS = 2000  # at least this many steps over a run (output resolution of crossings)
 MAX_POINTS = 500_000  # grid points; beyond, the run is refused (each event samples 8 a step)
 GAP_RTOL = 1e-9  # steps equal to this are one step (uniform grids differ by round-off only)
+SECOND_ORDER = 1e-8  # |Jh delta| above which the flow's Taylor series over delta takes 2 terms
 BLOCK_VALUES = 1 << 20  # numbers computed at once for the energy quadratures (memory bound)
 
 _x, _w = np.polynomial.legendre.leggauss(6)
@@ -127,14 +128,17 @@ class LinearSystem:
 def linear_system(ode: ReducedODE) -> LinearSystem:
     """The exact affine maps of an LTI network (see the module docstring)."""
     n = ode.n_motion
-    J, b = state_space(ode)
-    Jh = np.zeros((n + 1, n + 1))
-    Jh[:n, :n] = J
-    Jh[:n, n] = b
-    # Columns: the state unit vectors, then the zero state (the affine part).
+    # Columns: the state unit vectors, then the zero state (the affine part, which gives b as
+    # state_space does: the motion rates there).
     Y = np.zeros((len(ode.y0), n + 1))
     Y[:n, :n] = np.eye(n)
-    x = ode.complete(np.zeros(n + 1), Y)[0]
+    x, v, _, F = ode.complete(np.zeros(n + 1), Y)
+    r = ode.roles
+    Jh = np.zeros((n + 1, n + 1))
+    Jh[:n, :n] = ode.motion_jacobian()
+    Jh[:n, n] = np.concatenate(
+        [v[r.inertial, n], ode.accelerations(F[:, n:])[:, 0], v[r.first_order_states, n]]
+    )
     Cx = x - x[:, n : n + 1]
     Cx[:, n] = x[:, n]
     free = np.flatnonzero(~ode.dae.fixed)
@@ -292,6 +296,7 @@ class ExactFlow:
         W = np.empty((len(w0), len(self.t)))
         W[:, 0] = w0
         Jh = self.ls.Jh
+        norm = float(np.abs(Jh).sum(axis=1).max(initial=0.0))
         change = np.union1d(np.flatnonzero(np.diff(self.group)) + 1, list(resets)).astype(int)
         starts = np.concatenate([[0], change])
         stops = np.concatenate([change, [len(self.group)]])
@@ -309,10 +314,13 @@ class ExactFlow:
                 j += 1
             h = self.h[g]
             delta = self.t[lo + 1 : hi + 1] - (self.t[lo] + h * np.arange(1, need))
-            if np.any(delta):
+            reach = float(np.abs(delta).max(initial=0.0)) * norm  # |Jh delta|
+            if reach:
                 block = W[:, lo + 1 : hi + 1]
                 d1 = Jh @ block
-                block += delta * (d1 + (delta / 2) * (Jh @ d1))
+                if reach > SECOND_ORDER:
+                    d1 += (delta / 2) * (Jh @ d1)
+                block += delta * d1
             if hi in resets:
                 sl, values = resets[hi]
                 W[sl, hi] = values
@@ -350,27 +358,37 @@ class ExactFlow:
 
     def _energies(self) -> np.ndarray:
         """Dissipated energy and work of sources [J] at every grid point: the Gauss rule on
-        each step, with the node quantities ``q = G w`` at the Gauss points (only those the
-        power forms hold: a form's other rows and columns are zero), in blocks of steps."""
+        each step.  A power form P on the node quantities q = G w is diagonalised (on the
+        quantities it holds), P = V diag(d) V^T, so that its power is sum_k d_k (V_k^T q)^2:
+        the projections, of the scale of the node quantities, at the Gauss points of a block
+        of steps are one product with W, and the powers one more."""
         ls = self.ls
         nodes, n1 = len(GL_NODES), self.W.shape[0]
-        forms = [P for P in (ls.Pd, ls.Ps) if np.any(P)]
-        inc = np.zeros((2, len(self.group)))
-        if not forms:
+        act = np.flatnonzero(np.any((ls.Pd != 0) | (ls.Ps != 0), axis=1))
+        rows, coef = [], []
+        for k, P in enumerate((ls.Pd, ls.Ps)):
+            d, V = np.linalg.eigh(P[np.ix_(act, act)])
+            # below this, an eigenvalue is the round-off of a zero one (the form's null space)
+            keep = np.abs(d) > len(act) * np.finfo(float).eps * np.abs(d).max(initial=0.0)
+            rows.append(V[:, keep].T @ ls.G[act])
+            coef.append(np.zeros((2, int(keep.sum()))))
+            coef[-1][k] = d[keep]
+        R = np.vstack(rows)  # (r, n+1): the projections
+        if not len(R):
             return np.zeros((2, len(self.t)))
-        act = np.flatnonzero(np.any(np.abs(ls.Pd) + np.abs(ls.Ps) > 0, axis=1))
-        na = len(act)
-        rows = [k for k, P in enumerate((ls.Pd, ls.Ps)) if np.any(P)]
-        block = max(1, BLOCK_VALUES // (nodes * na))
+        # per form, the Gauss weight times the eigenvalue of every (node, projection) product
+        Cw = (GL_WEIGHTS[:, None, None] * np.hstack(coef)[None, :, :]).transpose(1, 0, 2)
+        Cw = Cw.reshape(2, -1)
+        inc = np.empty((2, len(self.group)))
+        block = max(1, BLOCK_VALUES // (nodes * len(R)))
         for g, props in enumerate(self._props):
-            GP = ls.G[act] @ props[1 : nodes + 1]  # (nodes, na, n+1)
+            RP = (R @ props[1 : nodes + 1]).reshape(-1, n1)  # (nodes r, n+1)
             every = np.flatnonzero(self.group == g)
             for lo in range(0, len(every), block):
                 sel = every[lo : lo + block]
                 Ws = self.W[:, lo : lo + len(sel)] if len(self.h) == 1 else self.W[:, sel]
-                q = (GP.reshape(-1, n1) @ Ws).reshape(nodes, na, -1)
-                for k, P in zip(rows, forms):
-                    inc[k, sel] = GL_WEIGHTS @ np.einsum("jas,jas->js", q, P[np.ix_(act, act)] @ q)
+                y = RP @ Ws
+                inc[:, sel] = Cw @ (y * y)
         inc *= np.diff(self.t)  # each step's own length (within GAP_RTOL of its group's)
         return np.hstack([np.zeros((2, 1)), np.cumsum(inc, axis=1)])
 

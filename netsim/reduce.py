@@ -102,6 +102,7 @@ class ReducedODE:
         self._u_lu = None
         self._u_lu_regular = None
         self._Fu = None  # dF/du (all nodes), constant for linear networks
+        self._jxv: tuple | None = None  # (dF/dx, dF/dv) of a linear network (see _factor_u)
         self._jac_const = None
         self._lean: tuple | None = None  # see _lean_parts: computed on the first rhs call
         x = dae.x0.copy()[:, None]
@@ -185,7 +186,9 @@ class ReducedODE:
         a singular Jacobian is a property of the iterate (yielding elements have no stiffness),
         not of the network: the last regular factor serves instead (a chord step).
         """
-        Fu, _, _ = self._u_jacobian(x, v, z, t)
+        Fu, jx, jv = self._u_jacobian(x, v, z, t)
+        if self.linear:  # constant: motion_jacobian takes them from here
+            self._jxv = (jx, jv)
         Ju = Fu[self._Z]
         scale = max(1.0, float(abs(Ju).max()))
         try:
@@ -454,9 +457,12 @@ class ReducedODE:
         Jacobians are dense (the exact path asks for it once a run, and the sparse assembly
         costs a millisecond at the size of the paper's models)."""
         n = self.n_motion
-        tt = np.array([float(t)])
-        x, v, z, _ = self.complete(tt, self.y0[:, None])
-        Fu, jx, jv = self._u_jacobian(x, v, z, tt)
+        if self._jxv is not None and self._Fu is not None:  # linear: taken at the start
+            (jx, jv), Fu = self._jxv, self._Fu
+        else:
+            tt = np.array([float(t)])
+            x, v, z, _ = self.complete(tt, self.y0[:, None])
+            Fu, jx, jv = self._u_jacobian(x, v, z, tt)
         if not isinstance(jx, np.ndarray):
             return self.jac(t, self.y0)[:n, :n].toarray()
         Ex, Ev, Px, Pv = (m.toarray() if sp.issparse(m) else m for m in self._Eu)

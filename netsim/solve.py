@@ -636,13 +636,22 @@ def _located(flow: ExactFlow, rows: np.ndarray, directions: np.ndarray) -> list:
     per = max(1, SAMPLE_VALUES // (14 * len(flow.group) + 2))
     none = (np.zeros(0, dtype=np.int64), np.zeros(0))
     out: list = []
+    known: dict[bytes, np.ndarray] = {}  # a crush rate's derivative is a rebound's function
+
+    def sequence(c: np.ndarray) -> np.ndarray:
+        key = c.tobytes()
+        if key not in known:
+            known[key] = flow.sequence(c)
+        return known[key]
+
     for lo in range(0, len(rows), per):
+        known.clear()  # within a chunk of functionals only (their memory is bounded)
         C, d = rows[lo : lo + per], directions[lo : lo + per]
         dC = C @ flow.ls.Jh
-        extrema = _refine_on_steps(flow, [flow.sequence(c) for c in dC], [none] * len(C), dC, 0 * d)
+        extrema = _refine_on_steps(flow, [sequence(c) for c in dC], [none] * len(C), dC, 0 * d)
         seqs, extra = [], []
         for c, (ue, se) in zip(C, extrema):
-            seq = flow.sequence(c)
+            seq = sequence(c)
             if len(ue):  # after the samples at the same place, as a stable sort puts them
                 # samples at or before each: 7 a step before its own, then its own and the
                 # next step's first (an extremum at the step's end) where they are not after
