@@ -286,8 +286,11 @@ class ExactFlow:
 
         A run of equal steps is filled by doubling, not step by step: with its first m columns
         known, the next m are ``Phi^m`` times them, so a run of K steps costs log2(K) matrix
-        products (``Phi^(2^j)`` by repeated squaring, kept per step length), and the round-off
-        grows with log2(K), not K.  A step of the run may differ from its group's length ``h``
+        products.  ``Phi^(2^j) = expm(Jh 2^j h)`` is an exponential of its own (one batched
+        call per step length), not a power of Phi: a column is a product of at most log2(K)
+        exponentials, each exact to round-off, so its round-off grows with log2(K), not with K
+        as the powers of one rounded Phi would.  A step of the run may differ from its group's
+        length ``h``
         by up to GAP_RTOL of it: each grid time is reached from the run's start plus a whole
         number of steps ``h`` by the flow's Taylor series over the difference (second order:
         the difference is below GAP_RTOL K of a step, and a step turns no mode by more than
@@ -298,16 +301,25 @@ class ExactFlow:
         Jh = self.ls.Jh
         norm = float(np.abs(Jh).sum(axis=1).max(initial=0.0))
         change = np.union1d(np.flatnonzero(np.diff(self.group)) + 1, list(resets)).astype(int)
-        starts = np.concatenate([[0], change])
-        stops = np.concatenate([change, [len(self.group)]])
-        squares: dict[int, list[np.ndarray]] = {}
-        for lo, hi in zip(starts.tolist(), stops.tolist()):
+        starts = np.concatenate([[0], change]).tolist()
+        runs = list(zip(starts, change.tolist() + [len(self.group)]))
+        longest: dict[int, int] = {}
+        for lo, hi in runs:
             g = int(self.group[lo])
-            sq = squares.setdefault(g, [self._props[g][-1]])
+            longest[g] = max(longest.get(g, 0), hi - lo)
+        doublings = {}  # per group, Phi^(2^j) for j = 0, 1, ... as far as its longest run needs
+        for g, most in longest.items():
+            powers = 2.0 ** np.arange(1, int(np.ceil(np.log2(most + 1))))
+            doublings[g] = [self._props[g][-1]]
+            if len(powers):
+                doublings[g] += list(
+                    scipy.linalg.expm(Jh[None, :, :] * (self.h[g] * powers)[:, None, None])
+                )
+        for lo, hi in runs:
+            g = int(self.group[lo])
+            sq = doublings[g]
             done, need, j = 1, hi - lo + 1, 0  # columns lo .. lo + done - 1 are known
             while done < need:
-                if j == len(sq):
-                    sq.append(sq[-1] @ sq[-1])
                 take = min(done, need - done)
                 W[:, lo + done : lo + done + take] = sq[j] @ W[:, lo : lo + take]
                 done += take
