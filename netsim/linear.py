@@ -30,6 +30,7 @@ not polynomials: :func:`exact_problem` says so, and the time-steppers take them.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,6 +42,7 @@ from netsim.reduce import ReducedODE
 KAPPA = 0.2  # |lambda| h of the fastest live mode: 31 samples a period of an oscillation
 TINY = 1e-16  # a mode below this fraction of its scale is dead: nothing can see it
 MIN_STEPS = 2000  # at least this many steps over a run (output resolution of crossings)
+MIN_LOCATION_STEPS = 256  # events are located on at least this many steps over a run
 MAX_POINTS = 500_000  # grid points; beyond, the run is refused (each event samples 8 a step)
 GAP_RTOL = 1e-9  # steps equal to this are one step (uniform grids differ by round-off only)
 SECOND_ORDER = 1e-8  # |Jh delta| above which the flow's Taylor series over delta takes 2 terms
@@ -190,11 +192,15 @@ def _power_forms(ode: ReducedODE, free: np.ndarray) -> tuple[np.ndarray, np.ndar
     return forms[0], forms[1]
 
 
-def step_limits(Jh: np.ndarray, w0: np.ndarray, t_end: float) -> tuple[np.ndarray, np.ndarray]:
+def step_limits(
+    Jh: np.ndarray, w0: np.ndarray, t_end: float, min_steps: int | None = MIN_STEPS
+) -> tuple[np.ndarray, np.ndarray]:
     """(times, steps): from ``times[i]`` on, steps of at most ``steps[i]`` [s] resolve every
-    mode still alive.  A mode's amplitude in w, w' and w'' is bounded from its eigenvector and
-    the initial state; it dies when that falls below TINY of the component's scale."""
-    base = t_end / MIN_STEPS
+    mode still alive (``KAPPA`` radians a step of the fastest; no more than t_end /
+    ``min_steps``, unless None).  A mode's amplitude in w, w' and w'' is bounded from its
+    eigenvector and the initial state; it dies when that falls below TINY of the component's
+    scale."""
+    base = t_end / min_steps if min_steps else np.inf
     lam, V = np.linalg.eig(Jh)
     rate = np.abs(lam)
     try:
@@ -227,6 +233,22 @@ def step_limits(Jh: np.ndarray, w0: np.ndarray, t_end: float) -> tuple[np.ndarra
     return cuts, steps
 
 
+@dataclass
+class Steps:
+    """Steps of a flow's grid: step k starts at grid point ``first[k]`` and lasts
+    ``lengths[kind[k]]`` [s]; ``props[j]`` (8, n+1, n+1) are the exponentials of the kind-j
+    length at the sample points NODES."""
+
+    first: np.ndarray
+    kind: np.ndarray
+    lengths: np.ndarray
+    props: np.ndarray
+
+    def time(self, t: np.ndarray, steps: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Local times [s] of the fractions ``tau`` of the steps ``steps`` on the grid ``t``."""
+        return t[self.first[steps]] + tau * self.lengths[self.kind[steps]]
+
+
 class TooManySteps(NetsimError):
     """The exact flow over the requested span would need more than ``MAX_POINTS`` steps."""
 
@@ -248,7 +270,9 @@ class ExactFlow:
         max_points: int = MAX_POINTS,
     ):
         self.ls = ls
-        self._grid(*step_limits(ls.Jh, w0, t_end), outputs, t_end, max_points)
+        self._limits = step_limits(ls.Jh, w0, t_end, None)  # KAPPA's alone: see location
+        cuts, kappa = self._limits
+        self._grid(cuts, np.minimum(kappa, t_end / MIN_STEPS), outputs, t_end, max_points)
         self._props = [self._propagators(h) for h in self.h]
         self.W = self._propagate(w0)
         self.E = self._energies()
@@ -269,6 +293,7 @@ class ExactFlow:
                 f"stays alive over {t_end:g} s); shorten t_end, or choose a time-stepping "
                 "method (--method LSODA)"
             )
+        self.t_end = t_end
         sub = np.repeat(gaps / q, q)  # every step's length
         self.t = np.concatenate([[0.0], marks[0] + np.cumsum(sub)])
         # put the marks (outputs) back bit for bit: cumulative sums drift by round-off
@@ -289,9 +314,10 @@ class ExactFlow:
         products.  ``Phi^(2^j) = expm(Jh 2^j h)`` is an exponential of its own (one batched
         call per step length), not a power of Phi: a column is a product of at most log2(K)
         exponentials, each exact to round-off, so its round-off grows with log2(K), not with K
-        as the powers of one rounded Phi would.  A step of the run may differ from its group's
-        length ``h``
-        by up to GAP_RTOL of it: each grid time is reached from the run's start plus a whole
+        as the powers of one rounded Phi would.  ``_runs``: the runs, (first, stop) steps.
+
+        A step of a run may differ from its group's length ``h`` by up to GAP_RTOL of it: each
+        grid time is reached from the run's start plus a whole
         number of steps ``h`` by the flow's Taylor series over the difference (second order:
         the difference is below GAP_RTOL K of a step, and a step turns no mode by more than
         KAPPA), so the states are those at the grid times to round-off."""
@@ -302,7 +328,7 @@ class ExactFlow:
         norm = float(np.abs(Jh).sum(axis=1).max(initial=0.0))
         change = np.union1d(np.flatnonzero(np.diff(self.group)) + 1, list(resets)).astype(int)
         starts = np.concatenate([[0], change]).tolist()
-        runs = list(zip(starts, change.tolist() + [len(self.group)]))
+        runs = self._runs = list(zip(starts, change.tolist() + [len(self.group)]))
         longest: dict[int, int] = {}
         for lo, hi in runs:
             g = int(self.group[lo])
@@ -338,34 +364,61 @@ class ExactFlow:
                 W[sl, hi] = values
         return W
 
-    def sequence(self, c: np.ndarray) -> np.ndarray:
-        """The functional ``c w`` in time order at the first 7 sample points of every step (its
-        start and Gauss nodes) and at the end of the last: (7 steps + 1,)."""
-        S = len(self.group)
-        out = np.empty(7 * S + 1)
-        body = out[:-1].reshape(S, 7)
-        for g, props in enumerate(self._props):
-            cp = (c @ props[:7]).T  # (n+1, 7)
-            if len(self.h) == 1:
-                np.matmul(self.W[:, :-1].T, cp, out=body)
-            else:
-                sel = np.flatnonzero(self.group == g)
-                body[sel] = self.W[:, sel].T @ cp
-        out[-1] = c @ (self._props[self.group[-1]][-1] @ self.W[:, -2])
+    @functools.cached_property
+    def location(self) -> Steps:
+        """The steps events are located on: each a whole number m of the grid's steps within a
+        run of equal ones, m as large as ``KAPPA`` radians of the fastest live mode (at the
+        run's start) and t_end / ``MIN_LOCATION_STEPS`` allow.  Their interpolants are exact to
+        round-off for the same reason the grid's are; the grid's own steps may be far shorter
+        (outputs, ``MIN_STEPS``), which locating on them would only pay for."""
+        cuts, kappa = self._limits
+        base = self.t_end / MIN_LOCATION_STEPS
+        first, kind, keys = [], [], {}
+        for lo, hi in self._runs:
+            g = int(self.group[lo])
+            h = self.h[g]
+            limit = min(base, kappa[np.searchsorted(cuts, self.t[lo], side="right") - 1])
+            m = max(1, int(limit / h))
+            full, rest = divmod(hi - lo, m)
+            for count, size, at in ((full, m, lo), (int(rest > 0), rest, lo + full * m)):
+                if count:
+                    k = keys.setdefault((g, size), len(keys))
+                    first.append(at + size * np.arange(count))
+                    kind.append(np.full(count, k))
+        lengths = np.array([self.h[g] * size for g, size in keys])
+        props = scipy.linalg.expm(
+            self.ls.Jh[None, :, :] * (lengths[:, None] * NODES[None, :]).reshape(-1, 1, 1)
+        ).reshape(len(lengths), len(NODES), *self.ls.Jh.shape)
+        return Steps(np.concatenate(first), np.concatenate(kind), lengths, props)
+
+    def sequences(self, C: np.ndarray) -> np.ndarray:
+        """The functionals ``C w`` (rows of C) in time order at the first 7 sample points of
+        every location step (its start and Gauss nodes) and at the end of the last:
+        (rows, 7 steps + 1)."""
+        st = self.location
+        r, n1 = C.shape
+        out = np.empty((r, 7 * len(st.first) + 1))
+        body = out[:, :-1].reshape(r, -1, 7)  # a view: row, step, node
+        for k, props in enumerate(st.props):
+            CP = np.einsum("in,jnm->ijm", C, props[:7]).reshape(r * 7, n1)  # (row, node)
+            sel = slice(None) if len(st.lengths) == 1 else np.flatnonzero(st.kind == k)
+            vals = self.W[:, st.first[sel]].T @ CP.T  # (steps, row node)
+            body[:, sel, :] = vals.reshape(-1, r, 7).transpose(1, 0, 2)
+        out[:, -1] = C @ (st.props[st.kind[-1]][-1] @ self.W[:, st.first[-1]])
         return out
 
     def samples(self, C: np.ndarray, steps: np.ndarray) -> np.ndarray:
         """The functionals ``C[k] w`` (C: (K, n+1), or one row for all) at the 8 sample points
-        of the steps ``steps[k]`` (K,): (K, 8)."""
+        of the location steps ``steps[k]`` (K,): (K, 8)."""
+        st = self.location
         steps = np.asarray(steps, dtype=np.int64)
         C = np.broadcast_to(C, (len(steps), self.W.shape[0]))
-        if len(self.h) == 1:
-            return np.einsum("kn,jnk->kj", C, self._props[0] @ self.W[:, steps])
         out = np.empty((len(steps), len(NODES)))
-        groups = self.group[steps]
-        for g in np.unique(groups):
-            sel = np.flatnonzero(groups == g)
-            out[sel] = np.einsum("kn,jnk->kj", C[sel], self._props[g] @ self.W[:, steps[sel]])
+        kinds = st.kind[steps]
+        for k in np.unique(kinds):
+            sel = np.flatnonzero(kinds == k)
+            W = self.W[:, st.first[steps[sel]]]
+            out[sel] = np.einsum("kn,jnk->kj", C[sel], st.props[k] @ W)
         return out
 
     def _energies(self) -> np.ndarray:
@@ -680,11 +733,13 @@ def driven_system(ode: ReducedODE, t0: float, t_end: float) -> DrivenSystem:
     return DrivenSystem(ode, Jh, Cx, float(t0), edges, chains, np.linalg.eigvals(J))
 
 
-def _driven_limits(eigenvalues: np.ndarray, t_end: float, last: float):
+def _driven_limits(
+    eigenvalues: np.ndarray, t_end: float, last: float, min_steps: int | None = MIN_STEPS
+):
     """(cuts, steps) as :func:`step_limits` gives, for a driven network: every mode may be
     excited anew at each breakpoint, so it lives until ``LIFE`` decay lengths after the last
     one, ``last`` [s] (local time)."""
-    base = t_end / MIN_STEPS
+    base = t_end / min_steps if min_steps else np.inf
     rate, decay = np.abs(eigenvalues), -eigenvalues.real
     with np.errstate(divide="ignore"):
         death = np.where(
@@ -717,12 +772,10 @@ class DrivenFlow(ExactFlow):
         inside = starts < t_end
         starts = starts[inside]
         last = float(starts[-1]) if len(starts) else 0.0
-        self._grid(
-            *_driven_limits(ls.eigenvalues, t_end, last),
-            np.concatenate([outputs, starts]),
-            t_end,
-            max_points,
-        )
+        self._limits = _driven_limits(ls.eigenvalues, t_end, last, None)  # see location
+        cuts, kappa = self._limits
+        marks = np.concatenate([outputs, starts])
+        self._grid(cuts, np.minimum(kappa, t_end / MIN_STEPS), marks, t_end, max_points)
         at = np.searchsorted(self.t, starts)
         sl = ls.chain_rows
         resets = {int(k): (sl, c) for k, c in zip(at, ls.chains[1:][inside])}

@@ -627,59 +627,39 @@ def _functionals(ode, ls, builtin):
 
 def _located(flow: ExactFlow, rows: np.ndarray, directions: np.ndarray) -> list:
     """Crossings on the flow of the functionals ``rows`` (of w) in ``directions`` (+1 rising,
-    -1 falling, 0 both), each sampled at the first 7 of the 8 points of every step
-    (:meth:`ExactFlow.sequence`) and refined on its step's interpolating polynomial (exact to
-    round-off on the exact flow).  A functional's extrema (crossings of its derivative, the
-    functional ``row @ Jh``) join its samples, so that a grazing pair of crossings closer than
-    the samples is found too.  As many functionals at once as ``SAMPLE_VALUES`` samples allow.
-    Per functional: (local times [s], steps, fractions of them)."""
-    per = max(1, SAMPLE_VALUES // (14 * len(flow.group) + 2))
-    none = (np.zeros(0, dtype=np.int64), np.zeros(0))
+    -1 falling, 0 both), each sampled at the first 7 of the 8 points of every location step
+    (:meth:`ExactFlow.sequences`) and refined on its step's interpolating polynomial (exact
+    to round-off on the exact flow).  A functional's extrema (crossings of its derivative, the
+    functional ``row @ Jh``) join its samples, after those at the same place, so that a
+    grazing pair of crossings closer than the samples is found too.  The samples of all the
+    functionals are one array (each its own segment), as many functionals at once as
+    ``SAMPLE_VALUES`` samples allow.  Per functional: (local times [s], steps, fractions)."""
+    st = flow.location
+    L = len(st.first)
+    n = 7 * L + 1  # samples of one functional
+    u = np.append((np.arange(L)[:, None] + NODES[None, :7]).ravel(), L)  # their positions
+    per = max(1, SAMPLE_VALUES // (2 * n))
     out: list = []
-    known: dict[bytes, np.ndarray] = {}  # a crush rate's derivative is a rebound's function
-
-    def sequence(c: np.ndarray) -> np.ndarray:
-        key = c.tobytes()
-        if key not in known:
-            known[key] = flow.sequence(c)
-        return known[key]
-
     for lo in range(0, len(rows), per):
-        known.clear()  # within a chunk of functionals only (their memory is bounded)
-        C, d = rows[lo : lo + per], directions[lo : lo + per]
+        C, d = rows[lo : lo + per], np.asarray(directions[lo : lo + per], dtype=float)
+        r = len(C)
         dC = C @ flow.ls.Jh
-        extrema = _refine_on_steps(flow, [sequence(c) for c in dC], [none] * len(C), dC, 0 * d)
-        seqs, extra = [], []
-        for c, (ue, se) in zip(C, extrema):
-            seq = sequence(c)
-            if len(ue):  # after the samples at the same place, as a stable sort puts them
-                # samples at or before each: 7 a step before its own, then its own and the
-                # next step's first (an extremum at the step's end) where they are not after
-                nodes = se[:, None] + np.append(NODES[:7], 1.0)[None, :]
-                at = 7 * se + np.sum(nodes <= ue[:, None], axis=1)
-                seq = _inserted(seq, at, _interp(flow.samples(c, se), ue - se))
-                extra.append((at + np.arange(len(at)), ue))
-            else:
-                extra.append(none)
-            seqs.append(seq)
-        for ur, s in _refine_on_steps(flow, seqs, extra, C, d):
-            tau = ur - s
-            out.append((flow.t[s] + tau * (flow.t[s + 1] - flow.t[s]), s, tau))
+        both = flow.sequences(np.vstack([dC, C]))
+        offsets = n * np.arange(r + 1)
+        ue, se, own = _refine_on_steps(flow, both[:r].ravel(), offsets, np.tile(u, r), dC, 0 * d)
+        # the extrema into their functional's samples, each after the samples at or before it
+        # (7 a step before its own step, then those of its own and the next step's first)
+        nodes = se[:, None] + np.append(NODES[:7], 1.0)[None, :]
+        at = own * n + 7 * se + np.sum(nodes <= ue[:, None], axis=1)
+        ge = _interp(flow.samples(C[own], se), ue - se)
+        seq = _inserted(both[r:].ravel(), at, ge)
+        where = _inserted(np.tile(u, r), at, ue)
+        offsets = offsets + np.searchsorted(own, np.arange(r + 1))
+        ur, s, own = _refine_on_steps(flow, seq, offsets, where, C, d)
+        tau = ur - s
+        t = st.time(flow.t, s, tau)
+        out += [(t[own == k], s[own == k], tau[own == k]) for k in range(r)]
     return out
-
-
-def _sample_positions(p: np.ndarray, extra=None) -> np.ndarray:
-    """Positions (step index + fraction of it) of the samples ``p`` of a functional's
-    sequence: sample 7 k + j is node j of step k (the last, 7 S, the end of the run); with
-    ``extra`` = (places, positions) of samples inserted into the sequence, those count too."""
-    p = np.asarray(p, dtype=np.int64)
-    if extra is not None and len(extra[0]):
-        places, where = extra
-        k = np.searchsorted(places, p)
-        hit = places[np.minimum(k, len(places) - 1)] == p
-        base = _sample_positions(p - k)
-        return np.where(hit, where[np.minimum(k, len(where) - 1)], base)
-    return (p // 7) + NODES[p % 7]
 
 
 def _inserted(a: np.ndarray, at: np.ndarray, values: np.ndarray) -> np.ndarray:
@@ -694,26 +674,22 @@ def _inserted(a: np.ndarray, at: np.ndarray, values: np.ndarray) -> np.ndarray:
     return out
 
 
-def _refine_on_steps(flow: ExactFlow, seqs: list, extra: list, C: np.ndarray, directions) -> list:
-    """Roots (as step index + fraction) of every functional ``C[k]`` whose samples are
-    ``seqs[k]`` (at the positions :func:`_sample_positions` gives, with the inserted samples
-    ``extra[k]``), between adjacent samples of a sign change in ``directions[k]``, on the
-    interpolants of the steps they fall in.  One Illinois iteration serves the brackets of them
-    all (each bracket converges as it would alone).  Per functional: (roots, steps)."""
-    S = len(flow.group)
-    parts = []
-    for k, (seq, more, direction) in enumerate(zip(seqs, extra, directions)):
-        i, j = brackets(seq, direction)
-        # a bracket across samples hidden in the noise floor: take its last raw sign change
-        for m in np.flatnonzero(j - i > 1):
-            seg = seq[i[m] : j[m] + 1]
-            opposite = np.flatnonzero(np.sign(seg[:-1]) != np.sign(seg[-1]))
-            i[m] = i[m] + int(opposite[-1])
-            j[m] = i[m] + 1
-        ui, uj = _sample_positions(i, more), _sample_positions(j, more)
-        s = np.minimum(np.floor(ui).astype(np.int64), S - 1)
-        parts.append((np.full(len(i), k), s, ui - s, uj - s, seq[i], seq[j]))
-    owner, s, lo, hi, f_lo, f_hi = (np.concatenate(p) for p in zip(*parts))
+def _refine_on_steps(flow: ExactFlow, seq, offsets, where, C: np.ndarray, directions):
+    """Roots of the functionals ``C[k]``, whose samples are ``seq[offsets[k]:offsets[k+1]]``
+    at positions (location step index + fraction) ``where``, between adjacent samples of a
+    sign change in ``directions[k]``, on the interpolants of the steps they fall in.  One
+    Illinois iteration serves the brackets of them all (each converges as it would alone).
+    Returns (root positions, steps, owners), in order of functional and time."""
+    S = len(flow.location.first)
+    i, j, owner = _brackets_of_segments(seq, offsets, directions)
+    # a bracket across samples hidden in the noise floor: take its last raw sign change
+    for m in np.flatnonzero(j - i > 1):
+        seg = seq[i[m] : j[m] + 1]
+        opposite = np.flatnonzero(np.sign(seg[:-1]) != np.sign(seg[-1]))
+        i[m] = i[m] + int(opposite[-1])
+        j[m] = i[m] + 1
+    s = np.minimum(np.floor(where[i]).astype(np.int64), S - 1)
+    lo, hi, f_lo, f_hi = where[i] - s, where[j] - s, seq[i], seq[j]
     tau = lo
     if len(owner):
         G = flow.samples(C[owner], s)
@@ -726,8 +702,42 @@ def _refine_on_steps(flow: ExactFlow, seqs: list, extra: list, C: np.ndarray, di
                     for F, *ends in zip(G.tolist(), lo.tolist(), hi.tolist(), f_lo, f_hi)
                 ]
             )
-    roots = s + tau
-    return [(roots[owner == k], s[owner == k]) for k in range(len(seqs))]
+    return s + tau, s, owner
+
+
+def _brackets_of_segments(seq: np.ndarray, offsets: np.ndarray, directions):
+    """:func:`brackets` of every segment ``seq[offsets[k]:offsets[k+1]]`` in ``directions[k]``
+    at once: (i, j, segment) of each bracket, indices into ``seq``, in order.  Where the raw
+    sign changes of a segment all have significant neighbours (a smooth function), its
+    brackets are those neighbours; a segment with changes in its noise floor is left to
+    :func:`brackets` itself."""
+    directions = np.asarray(directions, dtype=float)
+    positive = seq > 0
+    change = positive[1:] != positive[:-1]
+    change[offsets[1:-1] - 1] = False  # no bracket joins two segments
+    raw = np.flatnonzero(change)
+    empty = np.zeros(0, dtype=np.int64)
+    if len(raw) == 0:
+        return empty, empty, empty
+    size = np.abs(seq)
+    floor = NOISE * np.maximum(np.maximum.reduceat(size, offsets[:-1]), 1e-300)
+    seg = np.searchsorted(offsets, raw, side="right") - 1
+    plain = (size[raw] > floor[seg]) & (size[raw + 1] > floor[seg])
+    noisy = np.unique(seg[~plain])
+    keep = ~np.isin(seg, noisy)
+    i, j, own = raw[keep], raw[keep] + 1, seg[keep]
+    dirs = directions[own]
+    along = (dirs == 0) | (positive[j] == (dirs > 0))
+    i, j, own = i[along], j[along], own[along]
+    if len(noisy):
+        parts = [(i, j, own)]
+        for k in noisy.tolist():
+            a, b = brackets(seq[offsets[k] : offsets[k + 1]], directions[k])
+            parts.append((a + offsets[k], b + offsets[k], np.full(len(a), k)))
+        i, j, own = (np.concatenate(p) for p in zip(*parts))
+        order = np.argsort(i, kind="stable")
+        i, j, own = i[order], j[order], own[order]
+    return i, j, own
 
 
 def _interp_one(F: list[float], tau: float) -> float:
