@@ -45,6 +45,7 @@ MIN_STEPS = 2000  # at least this many steps over a run (output resolution of cr
 MIN_LOCATION_STEPS = 256  # events are located on at least this many steps over a run
 MAX_POINTS = 500_000  # grid points; beyond, the run is refused (each event samples 8 a step)
 GAP_RTOL = 1e-9  # steps equal to this are one step (uniform grids differ by round-off only)
+SQUARED = 4  # Phi^(2^j) below j = SQUARED by squaring (2^j round-offs), above by expm
 SECOND_ORDER = 1e-8  # |Jh delta| above which the flow's Taylor series over delta takes 2 terms
 BLOCK_VALUES = 1 << 20  # numbers computed at once for the energy quadratures (memory bound)
 
@@ -242,7 +243,7 @@ class Steps:
     first: np.ndarray
     kind: np.ndarray
     lengths: np.ndarray
-    props: np.ndarray
+    props: list[np.ndarray]
 
     def time(self, t: np.ndarray, steps: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Local times [s] of the fractions ``tau`` of the steps ``steps`` on the grid ``t``."""
@@ -311,10 +312,11 @@ class ExactFlow:
 
         A run of equal steps is filled by doubling, not step by step: with its first m columns
         known, the next m are ``Phi^m`` times them, so a run of K steps costs log2(K) matrix
-        products.  ``Phi^(2^j) = expm(Jh 2^j h)`` is an exponential of its own (one batched
-        call per step length), not a power of Phi: a column is a product of at most log2(K)
-        exponentials, each exact to round-off, so its round-off grows with log2(K), not with K
-        as the powers of one rounded Phi would.  ``_runs``: the runs, (first, stop) steps.
+        products.  From ``j = SQUARED`` on, ``Phi^(2^j) = expm(Jh 2^j h)`` is an exponential of
+        its own (one batched call per step length), not a power of Phi: a column is a product
+        of at most log2(K) factors, each exact to about 2^SQUARED round-offs, so its round-off
+        grows with log2(K), not with K as the powers of one rounded Phi would.  ``_runs``: the
+        runs, (first, stop) steps.
 
         A step of a run may differ from its group's length ``h`` by up to GAP_RTOL of it: each
         grid time is reached from the run's start plus a whole
@@ -335,12 +337,13 @@ class ExactFlow:
             longest[g] = max(longest.get(g, 0), hi - lo)
         doublings = {}  # per group, Phi^(2^j) for j = 0, 1, ... as far as its longest run needs
         for g, most in longest.items():
-            powers = 2.0 ** np.arange(1, int(np.ceil(np.log2(most + 1))))
-            doublings[g] = [self._props[g][-1]]
+            count = int(np.ceil(np.log2(most + 1)))
+            sq = doublings[g] = [self._props[g][-1]]
+            while len(sq) < min(count, SQUARED):  # squares of squares: SQUARED round-offs
+                sq.append(sq[-1] @ sq[-1])
+            powers = 2.0 ** np.arange(len(sq), count)
             if len(powers):
-                doublings[g] += list(
-                    scipy.linalg.expm(Jh[None, :, :] * (self.h[g] * powers)[:, None, None])
-                )
+                sq += list(scipy.linalg.expm(Jh[None, :, :] * (self.h[g] * powers)[:, None, None]))
         for lo, hi in runs:
             g = int(self.group[lo])
             sq = doublings[g]
@@ -370,25 +373,31 @@ class ExactFlow:
         run of equal ones, m as large as ``KAPPA`` radians of the fastest live mode (at the
         run's start) and t_end / ``MIN_LOCATION_STEPS`` allow.  Their interpolants are exact to
         round-off for the same reason the grid's are; the grid's own steps may be far shorter
-        (outputs, ``MIN_STEPS``), which locating on them would only pay for."""
+        (outputs, ``MIN_STEPS``), which locating on them would only pay for.  The rest of a
+        run (fewer than m steps) is located on its own grid steps, whose exponentials are
+        known."""
         cuts, kappa = self._limits
         base = self.t_end / MIN_LOCATION_STEPS
-        first, kind, keys = [], [], {}
+        first, kind, keys = [], [], {(g, 1): g for g in range(len(self.h))}
         for lo, hi in self._runs:
             g = int(self.group[lo])
             h = self.h[g]
             limit = min(base, kappa[np.searchsorted(cuts, self.t[lo], side="right") - 1])
-            m = max(1, int(limit / h))
-            full, rest = divmod(hi - lo, m)
-            for count, size, at in ((full, m, lo), (int(rest > 0), rest, lo + full * m)):
-                if count:
-                    k = keys.setdefault((g, size), len(keys))
-                    first.append(at + size * np.arange(count))
-                    kind.append(np.full(count, k))
+            # (a run shorter than the limit is one step: limit / h may not even be finite)
+            m = hi - lo if limit >= h * (hi - lo) else max(1, int(limit / h))
+            full = (hi - lo) // m
+            k = keys.setdefault((g, m), len(keys))
+            first += [lo + m * np.arange(full), np.arange(lo + m * full, hi)]
+            kind += [np.full(full, k), np.full(hi - lo - m * full, g)]
         lengths = np.array([self.h[g] * size for g, size in keys])
-        props = scipy.linalg.expm(
-            self.ls.Jh[None, :, :] * (lengths[:, None] * NODES[None, :]).reshape(-1, 1, 1)
-        ).reshape(len(lengths), len(NODES), *self.ls.Jh.shape)
+        props = list(self._props)
+        if len(keys) > len(self._props):  # the exponentials of the longer steps
+            longer = lengths[len(self._props) :]
+            props += list(
+                scipy.linalg.expm(
+                    self.ls.Jh[None, :, :] * (longer[:, None] * NODES[None, :]).reshape(-1, 1, 1)
+                ).reshape(len(longer), len(NODES), *self.ls.Jh.shape)
+            )
         return Steps(np.concatenate(first), np.concatenate(kind), lengths, props)
 
     def sequences(self, C: np.ndarray) -> np.ndarray:
