@@ -45,7 +45,7 @@ MIN_STEPS = 2000  # at least this many steps over a run (output resolution of cr
 MIN_LOCATION_STEPS = 256  # events are located on at least this many steps over a run
 MAX_POINTS = 500_000  # grid points; beyond, the run is refused (each event samples 8 a step)
 GAP_RTOL = 1e-9  # steps equal to this are one step (uniform grids differ by round-off only)
-SQUARED = 4  # Phi^(2^j) below j = SQUARED by squaring (2^j round-offs), above by expm
+SQUARED = 6  # Phi^(2^j) below j = SQUARED by squaring (2^j round-offs), above by expm
 SECOND_ORDER = 1e-8  # |Jh delta| above which the flow's Taylor series over delta takes 2 terms
 BLOCK_VALUES = 1 << 20  # numbers computed at once for the energy quadratures (memory bound)
 
@@ -441,15 +441,17 @@ class ExactFlow:
         act = np.flatnonzero(np.any((ls.Pd != 0) | (ls.Ps != 0), axis=1))
         rows, coef = [], []
         for k, P in enumerate((ls.Pd, ls.Ps)):
+            if not P.any():  # no such power (no damper, or no source)
+                continue
             d, V = np.linalg.eigh(P[np.ix_(act, act)])
             # below this, an eigenvalue is the round-off of a zero one (the form's null space)
             keep = np.abs(d) > len(act) * np.finfo(float).eps * np.abs(d).max(initial=0.0)
             rows.append(V[:, keep].T @ ls.G[act])
             coef.append(np.zeros((2, int(keep.sum()))))
             coef[-1][k] = d[keep]
-        R = np.vstack(rows)  # (r, n+1): the projections
-        if not len(R):
+        if not rows:
             return np.zeros((2, len(self.t)))
+        R = np.vstack(rows)  # (r, n+1): the projections
         # per form, the Gauss weight times the eigenvalue of every (node, projection) product
         Cw = (GL_WEIGHTS[:, None, None] * np.hstack(coef)[None, :, :]).transpose(1, 0, 2)
         Cw = Cw.reshape(2, -1)

@@ -284,9 +284,12 @@ class Results:
         finally:  # leave the network in the modes it was given
             for g in dae.modal_groups:
                 g.held = given[id(g)]
-        t = np.concatenate([p[0] for p in parts])
-        data = {k: np.concatenate([p[1][k] for p in parts]) for k in parts[0][1]}
-        energy = {k: np.concatenate([p[2][k] for p in parts]) for k in parts[0][2]}
+        if len(parts) == 1:  # one segment: its arrays are the run's
+            t, data, energy = parts[0]
+        else:
+            t = np.concatenate([p[0] for p in parts])
+            data = {k: np.concatenate([p[1][k] for p in parts]) for k in parts[0][1]}
+            energy = {k: np.concatenate([p[2][k] for p in parts]) for k in parts[0][2]}
         energy["balance"] = (
             energy["kinetic"] + energy["stored"] + energy["dissipated"] - energy["source_work"]
         )

@@ -273,7 +273,7 @@ def _seconds(value, name: str) -> float:
 def _fails(res: Results, method: str, rtol: float, atol: float) -> str:
     """Why a result is not acceptable ('' when it is)."""
     arrays = [res.t, *res.data.values(), *res.energy.values()]
-    if not all(np.all(np.isfinite(a)) for a in arrays):
+    if not all(np.isfinite(a).all() for a in arrays):
         return "it is not finite"
     if not res.info["energy_checked"]:
         return ""
