@@ -45,7 +45,7 @@ MIN_STEPS = 2000  # at least this many steps over a run (output resolution of cr
 MIN_LOCATION_STEPS = 256  # events are located on at least this many steps over a run
 MAX_POINTS = 500_000  # grid points; beyond, the run is refused (each event samples 8 a step)
 GAP_RTOL = 1e-9  # steps equal to this are one step (uniform grids differ by round-off only)
-SQUARED = 6  # Phi^(2^j) below j = SQUARED by squaring (2^j round-offs), above by expm
+SQUARED = 8  # Phi^(2^j) below j = SQUARED by squaring (2^j round-offs), above by expm
 SECOND_ORDER = 1e-8  # |Jh delta| above which the flow's Taylor series over delta takes 2 terms
 BLOCK_VALUES = 1 << 20  # numbers computed at once for the energy quadratures (memory bound)
 
@@ -205,8 +205,9 @@ def step_limits(
     lam, V = np.linalg.eig(Jh)
     rate = np.abs(lam)
     try:
-        cond = np.linalg.cond(V)
-        alpha = np.linalg.solve(V, w0.astype(complex)) if cond < 1e12 else None
+        sv = np.linalg.svd(V, compute_uv=False)  # its condition number: sv[0] / sv[-1]
+        good = sv[-1] > 1e-12 * sv[0]
+        alpha = np.linalg.solve(V, w0.astype(complex)) if good else None
     except np.linalg.LinAlgError:
         alpha = None
     if alpha is None:  # defective beyond repair: follow every mode over the whole run
@@ -295,16 +296,20 @@ class ExactFlow:
                 "method (--method LSODA)"
             )
         self.t_end = t_end
-        sub = np.repeat(gaps / q, q)  # every step's length
-        self.t = np.concatenate([[0.0], marks[0] + np.cumsum(sub)])
-        # put the marks (outputs) back bit for bit: cumulative sums drift by round-off
-        ends = np.cumsum(q)
-        self.t[ends] = marks[1:]
+        if total == len(marks):  # every gap one step: the grid is the marks
+            sub, self.t = gaps, marks
+        else:
+            sub = np.repeat(gaps / q, q)  # every step's length
+            self.t = np.concatenate([[0.0], marks[0] + np.cumsum(sub)])
+            # put the marks (outputs) back bit for bit: cumulative sums drift by round-off
+            self.t[np.cumsum(q)] = marks[1:]
         self.h, self.group = _group_steps(sub)
 
     def _propagators(self, h: float) -> np.ndarray:
-        """expm(Jh h tau) at the sample points tau of NODES (8, n+1, n+1)."""
-        return scipy.linalg.expm(self.ls.Jh[None, :, :] * (h * NODES)[:, None, None])
+        """expm(Jh h tau) at the sample points tau of NODES (8, n+1, n+1); the first, tau = 0,
+        the identity."""
+        later = scipy.linalg.expm(self.ls.Jh[None, :, :] * (h * NODES[1:])[:, None, None])
+        return np.concatenate([np.eye(self.ls.Jh.shape[0])[None], later])
 
     def _propagate(self, w0: np.ndarray, resets: dict[int, tuple[slice, np.ndarray]] | None = None):
         """States at every grid point from ``w0``; ``resets``: at grid point k, rows ``sl`` of
@@ -328,14 +333,17 @@ class ExactFlow:
         W[:, 0] = w0
         Jh = self.ls.Jh
         norm = float(np.abs(Jh).sum(axis=1).max(initial=0.0))
-        change = np.union1d(np.flatnonzero(np.diff(self.group)) + 1, list(resets)).astype(int)
+        if resets or len(self.h) > 1:
+            change = np.union1d(np.flatnonzero(np.diff(self.group)) + 1, list(resets)).astype(int)
+        else:  # one run
+            change = np.zeros(0, dtype=int)
         starts = np.concatenate([[0], change]).tolist()
         runs = self._runs = list(zip(starts, change.tolist() + [len(self.group)]))
         longest: dict[int, int] = {}
         for lo, hi in runs:
             g = int(self.group[lo])
             longest[g] = max(longest.get(g, 0), hi - lo)
-        doublings = {}  # per group, Phi^(2^j) for j = 0, 1, ... as far as its longest run needs
+        doublings = self._doublings = {}  # per group, Phi^(2^j), j = 0, 1, ... (longest run)
         for g, most in longest.items():
             count = int(np.ceil(np.log2(most + 1)))
             sq = doublings[g] = [self._props[g][-1]]
@@ -373,31 +381,37 @@ class ExactFlow:
         run of equal ones, m as large as ``KAPPA`` radians of the fastest live mode (at the
         run's start) and t_end / ``MIN_LOCATION_STEPS`` allow.  Their interpolants are exact to
         round-off for the same reason the grid's are; the grid's own steps may be far shorter
-        (outputs, ``MIN_STEPS``), which locating on them would only pay for.  The rest of a
+        (outputs, ``MIN_STEPS``), which locating on them would only pay for.  m is a power of
+        two, whose whole step's exponential the doubling has (``_doublings``); the rest of a
         run (fewer than m steps) is located on its own grid steps, whose exponentials are
         known."""
         cuts, kappa = self._limits
         base = self.t_end / MIN_LOCATION_STEPS
-        first, kind, keys = [], [], {(g, 1): g for g in range(len(self.h))}
+        first, kind, keys = [], [], {(g, 0): g for g in range(len(self.h))}  # (group, log2 m)
         for lo, hi in self._runs:
             g = int(self.group[lo])
             h = self.h[g]
             limit = min(base, kappa[np.searchsorted(cuts, self.t[lo], side="right") - 1])
-            # (a run shorter than the limit is one step: limit / h may not even be finite)
-            m = hi - lo if limit >= h * (hi - lo) else max(1, int(limit / h))
+            # (limit / h may not even be finite: compared as lengths first)
+            p = 0 if limit < 2 * h else int(np.log2(min(hi - lo, limit / h)))
+            m = 1 << p
             full = (hi - lo) // m
-            k = keys.setdefault((g, m), len(keys))
+            k = keys.setdefault((g, p), len(keys))
             first += [lo + m * np.arange(full), np.arange(lo + m * full, hi)]
             kind += [np.full(full, k), np.full(hi - lo - m * full, g)]
-        lengths = np.array([self.h[g] * size for g, size in keys])
+        lengths = np.array([self.h[g] * 2.0**p for g, p in keys])
         props = list(self._props)
-        if len(keys) > len(self._props):  # the exponentials of the longer steps
-            longer = lengths[len(self._props) :]
-            props += list(
-                scipy.linalg.expm(
-                    self.ls.Jh[None, :, :] * (longer[:, None] * NODES[None, :]).reshape(-1, 1, 1)
-                ).reshape(len(longer), len(NODES), *self.ls.Jh.shape)
-            )
+        longer = list(keys)[len(self._props) :]  # their exponentials at the Gauss nodes
+        if longer:
+            H = lengths[len(self._props) :]
+            gauss = scipy.linalg.expm(
+                self.ls.Jh[None, :, :] * (H[:, None] * GL_NODES[None, :]).reshape(-1, 1, 1)
+            ).reshape(len(H), len(GL_NODES), *self.ls.Jh.shape)
+            eye = np.eye(self.ls.Jh.shape[0])
+            props += [
+                np.stack([eye, *gauss[i], self._doublings[g][p]])
+                for i, (g, p) in enumerate(longer)
+            ]
         return Steps(np.concatenate(first), np.concatenate(kind), lengths, props)
 
     def sequences(self, C: np.ndarray) -> np.ndarray:
@@ -422,8 +436,11 @@ class ExactFlow:
         st = self.location
         steps = np.asarray(steps, dtype=np.int64)
         C = np.broadcast_to(C, (len(steps), self.W.shape[0]))
-        out = np.empty((len(steps), len(NODES)))
         kinds = st.kind[steps]
+        if len(steps) and (kinds == kinds[0]).all():  # one kind of step (the common case)
+            W = self.W[:, st.first[steps]]
+            return np.einsum("kn,jnk->kj", C, st.props[kinds[0]] @ W)
+        out = np.empty((len(steps), len(NODES)))
         for k in np.unique(kinds):
             sel = np.flatnonzero(kinds == k)
             W = self.W[:, st.first[steps[sel]]]
@@ -455,18 +472,25 @@ class ExactFlow:
         # per form, the Gauss weight times the eigenvalue of every (node, projection) product
         Cw = (GL_WEIGHTS[:, None, None] * np.hstack(coef)[None, :, :]).transpose(1, 0, 2)
         Cw = Cw.reshape(2, -1)
-        inc = np.empty((2, len(self.group)))
+        S = len(self.group)
+        inc = np.empty((2, S))
         block = max(1, BLOCK_VALUES // (nodes * len(R)))
         for g, props in enumerate(self._props):
             RP = (R @ props[1 : nodes + 1]).reshape(-1, n1)  # (nodes r, n+1)
+            if len(self.h) == 1:  # every step: slices, no gathering
+                for lo in range(0, S, block):
+                    y = RP @ self.W[:, lo : min(lo + block, S)]
+                    inc[:, lo : lo + block] = Cw @ (y * y)
+                continue
             every = np.flatnonzero(self.group == g)
             for lo in range(0, len(every), block):
                 sel = every[lo : lo + block]
-                Ws = self.W[:, lo : lo + len(sel)] if len(self.h) == 1 else self.W[:, sel]
-                y = RP @ Ws
+                y = RP @ self.W[:, sel]
                 inc[:, sel] = Cw @ (y * y)
         inc *= np.diff(self.t)  # each step's own length (within GAP_RTOL of its group's)
-        return np.hstack([np.zeros((2, 1)), np.cumsum(inc, axis=1)])
+        E = np.zeros((2, S + 1))
+        np.cumsum(inc, axis=1, out=E[:, 1:])
+        return E
 
     def _powers(self, t: np.ndarray, W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(dissipated power, power of sources) [W] at local times t with states W."""

@@ -563,15 +563,24 @@ def _run_exact(ode, t0, t_end, t_out, builtin, events) -> _Run:
     if stop is not None:
         stop[0] = t0 + run_end
         run.stop = tuple(stop)
+    if not builtin:  # nothing to locate (a component test: no mass, no target)
+        return run
     rows = _functionals(ode, ls, builtin)  # (event function rows, value rows)
     found = _located(
         flow, np.array([g_row for g_row, _ in rows]), np.array([ev.direction for ev in builtin])
     )
-    for ev, (_, val_row), (times, steps, tau) in zip(builtin, rows, found):
-        keep = times <= run_end
-        # the reported value on the same steps' interpolants (only those steps are sampled)
-        values = _interp(flow.samples(val_row, steps[keep]), tau[keep])
-        _store(run, ev, times[keep] + t0, values, flow, val_row, run_end, t0)
+    kept = [times <= run_end for times, _, _ in found]
+    # the reported values on the same steps' interpolants (only those steps are sampled), of
+    # every event at once
+    V = np.array([val_row for _, val_row in rows]).reshape(len(rows), -1)
+    counts = [int(k.sum()) for k in kept]
+    owner = np.repeat(np.arange(len(rows)), counts)
+    steps = np.concatenate([f[1][k] for f, k in zip(found, kept)] + [np.zeros(0, dtype=int)])
+    tau = np.concatenate([f[2][k] for f, k in zip(found, kept)] + [np.zeros(0)])
+    values = np.split(_interp(flow.samples(V[owner], steps), tau), np.cumsum(counts)[:-1])
+    ends = V @ flow.at(np.array([0.0, run_end]))[0]  # every value at the segment's two ends
+    for k, (ev, (times, _, _)) in enumerate(zip(builtin, found)):
+        _store(run, ev, times[kept[k]] + t0, values[k], ends[k], run_end, t0)
     return run
 
 
@@ -723,8 +732,8 @@ def _brackets_of_segments(seq: np.ndarray, offsets: np.ndarray, directions):
     floor = NOISE * np.maximum(np.maximum.reduceat(size, offsets[:-1]), 1e-300)
     seg = np.searchsorted(offsets, raw, side="right") - 1
     plain = (size[raw] > floor[seg]) & (size[raw + 1] > floor[seg])
-    noisy = np.unique(seg[~plain])
-    keep = ~np.isin(seg, noisy)
+    noisy = np.unique(seg[~plain]) if not plain.all() else raw[:0]
+    keep = ~np.isin(seg, noisy) if len(noisy) else plain
     i, j, own = raw[keep], raw[keep] + 1, seg[keep]
     dirs = directions[own]
     along = (dirs == 0) | (positive[j] == (dirs > 0))
@@ -1349,12 +1358,12 @@ def _element_nodes(ode: ReducedODE) -> dict[str, tuple[int, int]]:
     }
 
 
-def _store(run: _Run, ev, times, values, flow: ExactFlow, value_row, run_end, t0) -> None:
+def _store(run: _Run, ev, times, values, ends, run_end, t0) -> None:
+    """A built-in event's crossings (``times`` [s], ``values``) in the run; ``ends``: its value
+    at the segment's start and at ``run_end`` (local) [m]."""
     if isinstance(ev, Rebound):
         run.rebounds[ev.node] = (times, values)
         return
-    W, _ = flow.at(np.array([0.0, run_end]))
-    ends = value_row @ W
     run.crush[ev.target] = CrushHistory(
         ev.target, times, values, (t0, float(ends[0])), (t0 + run_end, float(ends[1]))
     )
