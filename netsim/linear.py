@@ -42,7 +42,7 @@ from netsim.reduce import ReducedODE
 KAPPA = 0.2  # |lambda| h of the fastest live mode: 31 samples a period of an oscillation
 TINY = 1e-16  # a mode below this fraction of its scale is dead: nothing can see it
 MIN_STEPS = 2000  # at least this many steps over a run (output resolution of crossings)
-MIN_LOCATION_STEPS = 256  # events are located on at least this many steps over a run
+MIN_LOCATION_STEPS = 128  # events are located on at least this many steps over a run
 MAX_POINTS = 500_000  # grid points; beyond, the run is refused (each event samples 8 a step)
 GAP_RTOL = 1e-9  # steps equal to this are one step (uniform grids differ by round-off only)
 SQUARED = 8  # Phi^(2^j) below j = SQUARED by squaring (2^j round-offs), above by expm
