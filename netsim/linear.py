@@ -37,6 +37,7 @@ import numpy as np
 import scipy.linalg
 
 from netsim.errors import NetsimError
+from netsim.memo import StructureMemo
 from netsim.reduce import ReducedODE
 
 KAPPA = 0.2  # |lambda| h of the fastest live mode: 31 samples a period of an oscillation
@@ -157,6 +158,38 @@ def _power_forms(ode: ReducedODE, free: np.ndarray) -> tuple[np.ndarray, np.ndar
     dae = ode.dae
     nf = len(free)
     m = 2 * nf
+    Q, iu, ju = _PROBES(
+        dae.n_nodes,
+        lambda: (dae.n_nodes, free.tobytes(), *(g.nodes.tobytes() for g in dae.groups)),
+        lambda: _probes(dae, free),
+    )
+    k = Q.shape[1]
+    x = np.repeat(dae.x0[:, None], k, axis=1)
+    v = np.zeros((dae.n_nodes, k))
+    x[free], v[free] = Q[:nf], Q[nf:]
+    forms = []
+    for p in dae.powers(x, v, np.zeros((0, k)), np.zeros(k)):
+        p = np.asarray(p, dtype=float) * np.ones(k)
+        p0, pp, pm, pij = p[0], p[1 : m + 1], p[m + 1 : 2 * m + 1], p[2 * m + 1 :]
+        P = np.zeros((m + 1, m + 1))
+        P[np.arange(m), np.arange(m)] = (pp + pm) / 2 - p0
+        P[:m, m] = P[m, :m] = (pp - pm) / 4
+        P[m, m] = p0
+        a_ij = (pij - pp[iu] - pp[ju] + p0) / 2
+        P[iu, ju] = P[ju, iu] = a_ij
+        forms.append(P)
+    return forms[0], forms[1]
+
+
+_PROBES: StructureMemo[tuple] = StructureMemo()  # see _probes
+
+
+def _probes(dae, free: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Q, iu, ju) of :func:`_power_forms`: the probe points (columns: 0, +-e_i, e_i + e_j for
+    the pairs (iu, ju) of variables of nodes that share an element), which depend on the
+    structure alone (:mod:`netsim.memo`)."""
+    nf = len(free)
+    m = 2 * nf
     slot = np.full(dae.n_nodes, -1)
     slot[free] = np.arange(nf)
     pairs = set()
@@ -175,22 +208,7 @@ def _power_forms(ode: ReducedODE, free: np.ndarray) -> tuple[np.ndarray, np.ndar
     )
     eye = np.eye(m)
     Q = np.hstack([np.zeros((m, 1)), eye, -eye, eye[:, iu] + eye[:, ju]])
-    k = Q.shape[1]
-    x = np.repeat(dae.x0[:, None], k, axis=1)
-    v = np.zeros((dae.n_nodes, k))
-    x[free], v[free] = Q[:nf], Q[nf:]
-    forms = []
-    for p in dae.powers(x, v, np.zeros((0, k)), np.zeros(k)):
-        p = np.asarray(p, dtype=float) * np.ones(k)
-        p0, pp, pm, pij = p[0], p[1 : m + 1], p[m + 1 : 2 * m + 1], p[2 * m + 1 :]
-        P = np.zeros((m + 1, m + 1))
-        P[np.arange(m), np.arange(m)] = (pp + pm) / 2 - p0
-        P[:m, m] = P[m, :m] = (pp - pm) / 4
-        P[m, m] = p0
-        a_ij = (pij - pp[iu] - pp[ju] + p0) / 2
-        P[iu, ju] = P[ju, iu] = a_ij
-        forms.append(P)
-    return forms[0], forms[1]
+    return Q, iu, ju
 
 
 def step_limits(

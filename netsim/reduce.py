@@ -284,7 +284,7 @@ class ReducedODE:
     def _check_initial(self, u0):
         """Refuse a given x0 or v0 of a zero-mass node that its force balance contradicts."""
         dae, r = self.dae, self.roles
-        plain = np.setdiff1d(np.arange(self.nS), self._mem)
+        plain = np.flatnonzero(r.root_of[self._S] < 0)  # the states not in a floating group
         checks = [
             (self._S[plain], u0[plain], dae.v0_given, dae.v0, "v0", "m/s"),
             (r.roots, u0[self.nS : self.n1], dae.x0_given, dae.x0, "x0", "m"),

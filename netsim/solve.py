@@ -655,19 +655,21 @@ def _located(flow: ExactFlow, rows: np.ndarray, directions: np.ndarray) -> list:
         dC = C @ flow.ls.Jh
         both = flow.sequences(np.vstack([dC, C]))
         offsets = n * np.arange(r + 1)
-        ue, se, own = _refine_on_steps(flow, both[:r].ravel(), offsets, np.tile(u, r), dC, 0 * d)
+        where = np.tile(u, r)
+        ue, se, own = _refine_on_steps(flow, both[:r].ravel(), offsets, where, dC, 0 * d)
         # the extrema into their functional's samples, each after the samples at or before it
         # (7 a step before its own step, then those of its own and the next step's first)
         nodes = se[:, None] + np.append(NODES[:7], 1.0)[None, :]
         at = own * n + 7 * se + np.sum(nodes <= ue[:, None], axis=1)
         ge = _interp(flow.samples(C[own], se), ue - se)
         seq = _inserted(both[r:].ravel(), at, ge)
-        where = _inserted(np.tile(u, r), at, ue)
+        where = _inserted(where, at, ue)
         offsets = offsets + np.searchsorted(own, np.arange(r + 1))
         ur, s, own = _refine_on_steps(flow, seq, offsets, where, C, d)
         tau = ur - s
         t = st.time(flow.t, s, tau)
-        out += [(t[own == k], s[own == k], tau[own == k]) for k in range(r)]
+        cut = np.searchsorted(own, np.arange(1, r))  # own is in order of functional
+        out += list(zip(np.split(t, cut), np.split(s, cut), np.split(tau, cut)))
     return out
 
 

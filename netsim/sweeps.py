@@ -66,6 +66,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from netsim.blas import one_blas_thread
 from netsim.errors import NetsimError
 
 if TYPE_CHECKING:
@@ -388,6 +389,7 @@ def _payload(model: Model) -> dict:
     }
 
 
+@one_blas_thread  # once for the chunk (each run's own limit is then free)
 def _run_chunk(
     payload: dict, names: Sequence[str], masses: Sequence[str], values: np.ndarray
 ) -> list[list[float | str]]:
@@ -478,16 +480,23 @@ def sweep(
         if scheduler is not None:
             cells = _on_dask(scheduler, model, names, masses, values, update)
         elif workers == 1 or len(values) == 1:
-            cells = []
-            for row in values:
-                cells.append(run_variant(model, names, row, masses))
-                update(1)
+            cells = _in_process(model, names, masses, values, update)
         else:
             cells = _on_processes(min(workers, len(values)), model, names, masses, values, update)
     finally:
         close()
     rows = [[float(x) for x in vals] + c for vals, c in zip(values, cells)]
     return SweepResult(columns, rows)
+
+
+@one_blas_thread  # once for all the variants (each run's own limit is then free)
+def _in_process(model, names, masses, values, update) -> list:
+    """The variants in this process, in order."""
+    cells = []
+    for row in values:
+        cells.append(run_variant(model, names, row, masses))
+        update(1)
+    return cells
 
 
 def _chunks(n: int, workers: int) -> list[slice]:
