@@ -46,6 +46,7 @@ MIN_STEPS = 2000  # at least this many steps over a run (output resolution of cr
 MIN_LOCATION_STEPS = 128  # events are located on at least this many steps over a run
 MAX_POINTS = 500_000  # grid points; beyond, the run is refused (each event samples 8 a step)
 GAP_RTOL = 1e-9  # steps equal to this are one step (uniform grids differ by round-off only)
+EPS = float(np.finfo(float).eps)
 SQUARED = 8  # Phi^(2^j) below j = SQUARED by squaring (2^j round-offs), above by expm
 SECOND_ORDER = 1e-8  # |Jh delta| above which the flow's Taylor series over delta takes 2 terms
 BLOCK_VALUES = 1 << 20  # numbers computed at once for the energy quadratures (memory bound)
@@ -232,11 +233,10 @@ def step_limits(
         death = np.where(rate > 0, np.inf, 0.0)
     else:
         amp = np.abs(V) * np.abs(alpha)[None, :]  # (component, mode)
-        ratio = np.zeros(len(lam))
-        for p in range(3):  # positions, velocities, accelerations alike
-            ap = amp * rate[None, :] ** p
-            scale = ap.sum(axis=1, keepdims=True) + 1e-300
-            ratio = np.maximum(ratio, (ap / (TINY * scale)).max(axis=0))
+        # positions, velocities, accelerations alike: (derivative, component, mode)
+        ap = amp[None, :, :] * rate[None, None, :] ** np.arange(3)[:, None, None]
+        scale = ap.sum(axis=2, keepdims=True) + 1e-300
+        ratio = (ap / (TINY * scale)).max(axis=(0, 1))
         decay = -lam.real
         with np.errstate(divide="ignore"):
             death = np.where(
@@ -419,17 +419,18 @@ class ExactFlow:
             kind += [np.full(full, k), np.full(hi - lo - m * full, g)]
         lengths = np.array([self.h[g] * 2.0**p for g, p in keys])
         props = list(self._props)
-        longer = list(keys)[len(self._props) :]  # their exponentials at the Gauss nodes
-        if longer:
-            H = lengths[len(self._props) :]
-            gauss = scipy.linalg.expm(
-                self.ls.Jh[None, :, :] * (H[:, None] * GL_NODES[None, :]).reshape(-1, 1, 1)
-            ).reshape(len(H), len(GL_NODES), *self.ls.Jh.shape)
-            eye = np.eye(self.ls.Jh.shape[0])
-            props += [
-                np.stack([eye, *gauss[i], self._doublings[g][p]])
-                for i, (g, p) in enumerate(longer)
-            ]
+        for g, p in list(keys)[len(self._props) :]:
+            # at the Gauss nodes c 2^p h: the grid step's exponentials at c h, squared p times
+            # (as the doubling squares its first powers), or their own exponentials
+            if p <= SQUARED:
+                gauss = self._props[g][1:-1]
+                for _ in range(p):
+                    gauss = gauss @ gauss
+            else:
+                gauss = scipy.linalg.expm(
+                    self.ls.Jh[None, :, :] * (self.h[g] * 2.0**p * GL_NODES)[:, None, None]
+                )
+            props.append(np.concatenate([self._props[g][:1], gauss, self._doublings[g][p][None]]))
         return Steps(np.concatenate(first), np.concatenate(kind), lengths, props)
 
     def sequences(self, C: np.ndarray) -> np.ndarray:
@@ -478,9 +479,9 @@ class ExactFlow:
         for k, P in enumerate((ls.Pd, ls.Ps)):
             if not P.any():  # no such power (no damper, or no source)
                 continue
-            d, V = np.linalg.eigh(P[np.ix_(act, act)])
+            d, V = np.linalg.eigh(P[act][:, act])
             # below this, an eigenvalue is the round-off of a zero one (the form's null space)
-            keep = np.abs(d) > len(act) * np.finfo(float).eps * np.abs(d).max(initial=0.0)
+            keep = np.abs(d) > len(act) * EPS * np.abs(d).max(initial=0.0)
             rows.append(V[:, keep].T @ ls.G[act])
             coef.append(np.zeros((2, int(keep.sum()))))
             coef[-1][k] = d[keep]

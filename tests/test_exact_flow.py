@@ -15,8 +15,12 @@ from hypothesis import strategies as st
 from random_networks import reference, specs
 
 import netsim
+from netsim.linear import modes
 
 TOL = 1e-11  # of the run's largest displacement (velocity: of the largest speed)
+# ... and the round-off of a flow grows with the phase it turns: that of the fastest mode over
+# the run, |lambda| t_end (the exponentials of Jh t are exact to round-off of Jh t itself)
+PHASE_TOL = 1e-13
 
 
 @st.composite
@@ -39,6 +43,9 @@ def grids(draw):
 
 
 def check_against_reference(spec, res, tol=TOL):
+    ode = netsim.reduce(netsim.assemble(spec.network()))
+    turned = np.abs(modes(ode)[0]).max(initial=0.0) * res.t[-1]  # radians of the fastest
+    tol = max(tol, PHASE_TOL * turned)
     ref = reference(spec, res.t)
     assert ref is not None
     X, V = ref[0], ref[1]
