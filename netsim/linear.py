@@ -454,7 +454,8 @@ class ExactFlow:
         of the location steps ``steps[k]`` (K,): (K, 8)."""
         st = self.location
         steps = np.asarray(steps, dtype=np.int64)
-        C = np.broadcast_to(C, (len(steps), self.W.shape[0]))
+        if C.ndim == 1:
+            C = np.broadcast_to(C, (len(steps), self.W.shape[0]))
         kinds = st.kind[steps]
         if len(steps) and (kinds == kinds[0]).all():  # one kind of step (the common case)
             W = self.W[:, st.first[steps]]

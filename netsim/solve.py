@@ -765,7 +765,10 @@ def _interp_one(F: list[float], tau: float) -> float:
 
 
 def _interp(F: np.ndarray, tau: np.ndarray) -> np.ndarray:
-    """Barycentric interpolation of rows F (K, 8) on NODES at tau (K,)."""
+    """Barycentric interpolation of rows F (K, 8) on NODES at tau (K,); a few, in plain
+    floats."""
+    if len(tau) <= FEW_BRACKETS:
+        return np.array([_interp_one(f, x) for f, x in zip(F.tolist(), tau.tolist())])
     d = tau[:, None] - NODES[None, :]
     hit = d == 0
     with np.errstate(divide="ignore", invalid="ignore"):
