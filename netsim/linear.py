@@ -9,13 +9,18 @@ overflow, and a fast decay is simply a small number.
 Every node's position is an affine map of the state, ``x = Cx w`` (the zero-mass balances are
 linear), so velocities and accelerations are exact too: ``v = Cx Jh w``, ``a = Cx Jh^2 w``.
 
-The energy quadratures (dissipated power and power of sources, quadratic forms ``w^T Q w``)
-are integrated step by step with 6-point Gauss-Legendre rules on the exact flow.  The grid is
+The grid runs through every output time; its steps are filled without a loop over them: a
+run of equal steps by doubling (``Phi^(2^j)`` applied to the states known so far, log2 of the
+run's length products), each state landing on its grid time to round-off.  The energy
+quadratures (dissipated power and power of sources, quadratic forms of the node quantities)
+are integrated on every step with 6-point Gauss-Legendre rules on the exact flow.  The grid is
 fine enough that every live mode turns by at most ``KAPPA`` radians a step, where the rule is
-exact to round-off; the same samples, with the step's ends, carry an interpolating polynomial
-of every event function that is exact to round-off too, so that events are located on the
-exact flow at the cost of polynomial evaluations.  A fast mode is followed only while it is
-alive (above ``TINY`` of its scale): after that the grid coarsens.
+exact to round-off.  Events are located on steps of their own (:attr:`ExactFlow.location`,
+whole runs of grid steps as long as ``KAPPA`` allows, at least ``MIN_LOCATION_STEPS`` over a
+run): the samples at each one's Gauss nodes and ends carry an interpolating polynomial of every
+event function that is exact to round-off too, so that events are located on the exact flow at
+the cost of polynomial evaluations.  A fast mode is followed only while it is alive (above
+``TINY`` of its scale): after that the grid coarsens.
 
 A linear network driven by inputs that are polynomials in t between breakpoints (force tables,
 ramps, steps, squares and triangles; prescribed nodes whose acceleration is such a table or a
@@ -277,8 +282,9 @@ class ExactFlow:
     """The exact flow of an LTI network on a grid through the requested output times.
 
     ``t`` (grid, s), ``W`` (states ``w`` as columns), ``E`` (dissipated energy and work of
-    sources [J], rows) at every grid time; ``samples(C)`` the values of linear functionals at
-    the step ends and Gauss nodes of every step, for event location.
+    sources [J], rows) at every grid time; ``sequences(C)`` and ``samples(C, steps)`` the
+    values of linear functionals at the sample points of the location steps
+    (:attr:`location`), for event location.
     """
 
     def __init__(
