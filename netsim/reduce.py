@@ -12,8 +12,6 @@ integrated with the motion, so the balance is as accurate as the motion.
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 import scipy.linalg
 import scipy.sparse as sp
@@ -23,7 +21,15 @@ from netsim.assemble import DAE
 from netsim.elements.base import small_dense
 from netsim.errors import ReductionError, SolverError
 from netsim.layout import StateLayout
-from netsim.structure import Roles, check_structure, classify, names_of, quoted
+from netsim.memo import StructureMemo
+from netsim.structure import (
+    Roles,
+    check_structure,
+    classify,
+    names_of,
+    quoted,
+    roles_key,
+)
 
 
 class _Singular(Exception):
@@ -31,15 +37,16 @@ class _Singular(Exception):
 
 
 class DenseLU:
-    """LU factors of a small dense matrix with the ``solve`` method of SuperLU."""
+    """LU factors of a small dense matrix with the ``solve`` method of SuperLU (LAPACK's getrf
+    and getrs called directly: scipy.linalg's wrappers cost several times the work at the size
+    of the zero-mass balances)."""
 
     def __init__(self, a: np.ndarray) -> None:
-        with warnings.catch_warnings():  # a singular matrix is diagnosed by the caller
-            warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
-            self.lu, self.piv = scipy.linalg.lu_factor(a, check_finite=False)
+        # a singular matrix (info > 0) is diagnosed by the caller, from the factor's diagonal
+        self.lu, self.piv, _ = scipy.linalg.lapack.dgetrf(np.asarray(a, dtype=float))
 
     def solve(self, b: np.ndarray) -> np.ndarray:
-        return scipy.linalg.lu_solve((self.lu, self.piv), b, check_finite=False)
+        return scipy.linalg.lapack.dgetrs(self.lu, self.piv, np.asarray(b, dtype=float))[0]
 
 
 class ReducedODE:
@@ -86,43 +93,16 @@ class ReducedODE:
         # nodes whose velocity complete() does not give (it is a derivative along the motion)
         self._implicit = np.concatenate([r.algebraic, r.roots, self._mem_nodes])
         # Mass matrix of inertial nodes: diagonal unless inerters couple nodes.
-        M_II = dae.M[r.inertial][:, r.inertial].tocsc()
-        off_diag = (M_II - sp.diags(M_II.diagonal())).count_nonzero()
-        self._m_diag = M_II.diagonal() if off_diag == 0 else None
-        self._M_lu = None if off_diag == 0 else _factor_mass(dae, r.inertial, M_II)
+        self._m_diag, M_II = _inertial_mass(dae.M, r.inertial)
+        self._M_lu = None if M_II is None else _factor_mass(dae, r.inertial, M_II)
         self._alg_power = _check_algebraic_attachments(dae, r, self._implicit)
         # Selection matrices from y (motion part) and u to full node vectors.
-        iy = np.arange(self.n_motion)
-        self._Px = sp.csr_matrix(
-            (
-                np.ones(self.nI + self.nS),
-                (
-                    np.concatenate([r.inertial, S]),
-                    np.concatenate([iy[: self.nI], iy[2 * self.nI :]]),
-                ),
-            ),
-            shape=(n, self.n_motion),
-        )
-        self._Pv = sp.csr_matrix(
-            (np.ones(self.nI), (r.inertial, iy[self.nI : 2 * self.nI])), shape=(n, self.n_motion)
-        )
+        self._Px, self._Pv, self._Eu_x, self._Eu_v, self._Eu = _selections(r, n)
         nu = self.nS + self.nR + self.n0
-        xR = self.nS + np.arange(self.nR)
-        self._Eu_x = sp.csr_matrix(
-            (
-                np.ones(self.nR + len(self._mem) + self.n0),
-                (
-                    np.concatenate([r.roots, self._mem_nodes, r.algebraic]),
-                    np.concatenate([xR, xR[self._mem_root], self.n1 + np.arange(self.n0)]),
-                ),
-            ),
-            shape=(n, nu),
-        )
-        self._Eu_v = sp.csr_matrix((np.ones(self.nS), (S, np.arange(self.nS))), shape=(n, nu))
-        self._Eu = (small_dense(self._Eu_x), small_dense(self._Eu_v))
         self._u_lu = None
         self._u_lu_regular = None
         self._Fu = None  # dF/du (all nodes), constant for linear networks
+        self._jxv: tuple | None = None  # (dF/dx, dF/dv) of a linear network (see _factor_u)
         self._jac_const = None
         self._maps: tuple | None = None  # (X, V) of the node motion, with _jac_const
         self._lean: tuple | None = None  # see _lean_parts: computed on the first rhs call
@@ -196,7 +176,7 @@ class ReducedODE:
     def _u_jacobian(self, x, v, z, t):
         jx, jv = self.dae.jacobians(x, v, z, t)
         if isinstance(jx, np.ndarray):  # a small network: the selections are dense too
-            Ex, Ev = self._Eu
+            Ex, Ev = self._Eu[:2]
             return jx @ Ex + jv @ Ev, jx, jv
         return (jx @ self._Eu_x + jv @ self._Eu_v).tocsr(), jx, jv
 
@@ -207,7 +187,9 @@ class ReducedODE:
         a singular Jacobian is a property of the iterate (yielding elements have no stiffness),
         not of the network: the last regular factor serves instead (a chord step).
         """
-        Fu, _, _ = self._u_jacobian(x, v, z, t)
+        Fu, jx, jv = self._u_jacobian(x, v, z, t)
+        if self.linear:  # constant: motion_jacobian takes them from here
+            self._jxv = (jx, jv)
         Ju = Fu[self._Z]
         scale = max(1.0, float(abs(Ju).max()))
         try:
@@ -303,7 +285,7 @@ class ReducedODE:
     def _check_initial(self, u0):
         """Refuse a given x0 or v0 of a zero-mass node that its force balance contradicts."""
         dae, r = self.dae, self.roles
-        plain = np.setdiff1d(np.arange(self.nS), self._mem)
+        plain = np.flatnonzero(r.root_of[self._S] < 0)  # the states not in a floating group
         checks = [
             (self._S[plain], u0[plain], dae.v0_given, dae.v0, "v0", "m/s"),
             (r.roots, u0[self.nS : self.n1], dae.x0_given, dae.x0, "x0", "m"),
@@ -484,6 +466,33 @@ class ReducedODE:
         x, v, _, _ = self.complete(np.zeros(1), np.zeros((self.layout.size, 1)))
         return X, x[:, 0], V, v[:, 0]
 
+    def motion_jacobian(self, t: float = 0.0) -> np.ndarray:
+        """The motion block of :meth:`jac` at ``t`` [s] and ``y0`` as a dense array
+        (n_motion, n_motion) [1/s, 1/s^2]: built dense for small networks, where the elements'
+        Jacobians are dense (the exact path asks for it once a run, and the sparse assembly
+        costs a millisecond at the size of the paper's models)."""
+        n = self.n_motion
+        if self._jxv is not None and self._Fu is not None:  # linear: taken at the start
+            (jx, jv), Fu = self._jxv, self._Fu
+        else:
+            tt = np.array([float(t)])
+            x, v, z, _ = self.complete(tt, self.y0[:, None])
+            Fu, jx, jv = self._u_jacobian(x, v, z, tt)
+        if not isinstance(jx, np.ndarray):
+            return self.jac(t, self.y0)[:n, :n].toarray()
+        Ex, Ev, Px, Pv = (m.toarray() if sp.issparse(m) else m for m in self._Eu)
+        if self.n1 + self.n0:
+            Z = self._Z
+            D = -np.linalg.solve(Fu[Z], jx[Z] @ Px + jv[Z] @ Pv)
+            Px, Pv = Px + Ex @ D, Pv + Ev @ D
+        dF = jx @ Px + jv @ Pv
+        r = self.roles
+        if self._m_diag is not None:
+            acc = dF[r.inertial] / self._m_diag[:, None]
+        else:
+            acc = self._M_lu.solve(dF[r.inertial])
+        return np.vstack([Pv[r.inertial], acc, Pv[self._S]])
+
     # -- outputs ---------------------------------------------------------------------------------
     def motion(self, t: np.ndarray, Y: np.ndarray, h: float = 1e-6):
         """(x, v, a, z) of every node at the k instants ``t`` with states ``Y`` (n_y, k).
@@ -537,6 +546,65 @@ def _sparse_solve(A: sp.spmatrix, B: sp.csr_matrix, block: int = 256) -> sp.csr_
         for lo in range(0, B.shape[1], block)
     ]
     return sp.hstack(parts, format="csr") if parts else sp.csr_matrix(B.shape)
+
+
+_SELECTIONS: StructureMemo[tuple] = StructureMemo()  # by roles (see _selections)
+
+
+def _selections(r: Roles, n: int) -> tuple:
+    """(Px, Pv, Eu_x, Eu_v, (Eu_x, Eu_v, Px, Pv) dense when small) of roles ``r`` on ``n``
+    nodes: the maps from the motion states and from the zero-mass unknowns u to every node's
+    position and velocity.  They depend on the roles only: built once per roles
+    (:mod:`netsim.memo`: a sweep's variants share them; nobody writes into them)."""
+    return _SELECTIONS(n, lambda: (n, *roles_key(r)), lambda: _build_selections(r, n))
+
+
+def _build_selections(r: Roles, n: int) -> tuple:
+    S = r.first_order_states
+    nI, nS, nR, n0 = len(r.inertial), len(S), len(r.roots), len(r.algebraic)
+    n1 = len(r.first_order)
+    n_motion = 2 * nI + nS
+    mem_nodes = S[r.root_of[S] >= 0]
+    mem_root = np.searchsorted(r.roots, r.root_of[mem_nodes])
+    iy = np.arange(n_motion)
+    Px = sp.csr_matrix(
+        (
+            np.ones(nI + nS),
+            (np.concatenate([r.inertial, S]), np.concatenate([iy[:nI], iy[2 * nI :]])),
+        ),
+        shape=(n, n_motion),
+    )
+    Pv = sp.csr_matrix((np.ones(nI), (r.inertial, iy[nI : 2 * nI])), shape=(n, n_motion))
+    nu = nS + nR + n0
+    xR = nS + np.arange(nR)
+    Eu_x = sp.csr_matrix(
+        (
+            np.ones(nR + len(mem_nodes) + n0),
+            (
+                np.concatenate([r.roots, mem_nodes, r.algebraic]),
+                np.concatenate([xR, xR[mem_root], n1 + np.arange(n0)]),
+            ),
+        ),
+        shape=(n, nu),
+    )
+    Eu_v = sp.csr_matrix((np.ones(nS), (S, np.arange(nS))), shape=(n, nu))
+    return Px, Pv, Eu_x, Eu_v, tuple(small_dense(m) for m in (Eu_x, Eu_v, Px, Pv))
+
+
+def _inertial_mass(M: sp.csr_matrix, inertial: np.ndarray):
+    """(diagonal of the inertial nodes' mass matrix [kg], None) when it is diagonal (no inerter
+    joins two of them), else (None, the matrix as CSC)."""
+    M = M.tocsr()
+    n = M.shape[0]
+    rows, cols = np.repeat(np.arange(n), np.diff(M.indptr)), M.indices
+    on = np.zeros(n, dtype=bool)
+    on[inertial] = True
+    coupled = (rows != cols) & (M.data != 0) & on[rows] & on[cols]
+    if not coupled.any():
+        diagonal = np.zeros(n)
+        np.add.at(diagonal, rows[rows == cols], M.data[rows == cols])
+        return diagonal[inertial], None
+    return None, M[inertial][:, inertial].tocsc()
 
 
 def _factor_mass(dae: DAE, inertial: np.ndarray, M_II: sp.csc_matrix):

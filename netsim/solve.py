@@ -37,6 +37,7 @@ from netsim.events import (
     Transition,
     brackets,
     illinois,
+    illinois_one,
     locate_user,
 )
 from netsim.interpolants import Pairs
@@ -68,6 +69,8 @@ SUBSAMPLES = 4  # event samples per time step of a solve_ivp run
 # largest value it takes over the run: below it, the function's sign is noise
 ROUND_OFF = 1e-13
 SAMPLE_VALUES = 4_000_000  # numbers sampled at once to locate a time-stepper's events
+FEW_BRACKETS = 16  # up to this many roots at once are refined in plain floats, not numpy
+_NODES, _BARY = NODES.tolist(), BARY.tolist()
 LOOSE_ENERGY = 1e-4  # an accepted result whose balance is worse than this gets a warning
 MAX_RHS_CALLS = 5_000_000  # right-hand sides of one run: beyond, the solver has stalled
 
@@ -534,15 +537,8 @@ def _run_exact(ode, t0, t_end, t_out, builtin, events) -> _Run:
         W, E = flow.at(np.array([horizon]))
         stop = [t0 + horizon, _y_of(ode, W, E, E0)[:, 0], []]
     if guards:
-        rows = _guard_rows(ode, ls)
-        g, dg = flow.step_values(np.vstack([rows, rows @ ls.Jh])).reshape(
-            2, len(guards), len(flow.group), -1
-        )
-        first = np.full(len(guards), np.inf)
-        for k in range(len(guards)):
-            times, _ = _roots_in_steps(flow, g[k], dg[k], g[k], -1.0)
-            if len(times):
-                first[k] = times[0]
+        found = _located(flow, _guard_rows(ode, ls), np.full(len(guards), -1.0))
+        first = np.array([times[0] if len(times) else np.inf for times, _, _ in found])
         t_stop = float(first.min())
         if t_stop < horizon:
             run_end = t_stop
@@ -569,13 +565,24 @@ def _run_exact(ode, t0, t_end, t_out, builtin, events) -> _Run:
     if stop is not None:
         stop[0] = t0 + run_end
         run.stop = tuple(stop)
+    if not builtin:  # nothing to locate (a component test: no mass, no target)
+        return run
     rows = _functionals(ode, ls, builtin)  # (event function rows, value rows)
-    for ev, (g_row, val_row) in zip(builtin, rows):
-        # one event at a time: its samples are 3 x 8 floats a step
-        g, dg, val = flow.step_values(np.vstack([g_row, g_row @ ls.Jh, val_row]))
-        times, values = _roots_in_steps(flow, g, dg, val, ev.direction)
-        keep = times <= run_end
-        _store(run, ev, times[keep] + t0, values[keep], flow, val_row, run_end, t0)
+    found = _located(
+        flow, np.array([g_row for g_row, _ in rows]), np.array([ev.direction for ev in builtin])
+    )
+    kept = [times <= run_end for times, _, _ in found]
+    # the reported values on the same steps' interpolants (only those steps are sampled), of
+    # every event at once
+    V = np.array([val_row for _, val_row in rows]).reshape(len(rows), -1)
+    counts = [int(k.sum()) for k in kept]
+    owner = np.repeat(np.arange(len(rows)), counts)
+    steps = np.concatenate([f[1][k] for f, k in zip(found, kept)] + [np.zeros(0, dtype=int)])
+    tau = np.concatenate([f[2][k] for f, k in zip(found, kept)] + [np.zeros(0)])
+    values = np.split(_interp(flow.samples(V[owner], steps), tau), np.cumsum(counts)[:-1])
+    ends = V @ flow.at(np.array([0.0, run_end]))[0]  # every value at the segment's two ends
+    for k, (ev, (times, _, _)) in enumerate(zip(builtin, found)):
+        _store(run, ev, times[kept[k]] + t0, values[k], ends[k], run_end, t0)
     return run
 
 
@@ -629,50 +636,141 @@ def _functionals(ode, ls, builtin):
     return out
 
 
-def _roots_in_steps(flow: ExactFlow, g, dg, val, direction: float):
-    """Crossings of a functional sampled at the 8 points of every step (g, its derivative dg,
-    the reported value val: each (steps, 8)), refined on each step's interpolating polynomial
-    (exact to round-off on the exact flow).  The extrema of g (crossings of dg) join the
-    samples, so that a grazing pair of crossings closer than the samples is found too."""
-    S = g.shape[0]
-    u = (np.arange(S)[:, None] + NODES[None, :7]).ravel()  # step index + fraction
-    u = np.append(u, S)
-    seq_dg = np.concatenate([dg[:, :7].ravel(), dg[-1:, 7]])
-    seq_g = np.concatenate([g[:, :7].ravel(), g[-1:, 7]])
-    ue, _ = _refine_on_steps(u, seq_dg, dg, 0.0)
-    if len(ue):
-        se = np.minimum(np.floor(ue).astype(np.int64), S - 1)
-        ge = _interp(g[se], ue - se)
-        order = np.argsort(np.concatenate([u, ue]), kind="stable")
-        u, seq_g = np.concatenate([u, ue])[order], np.concatenate([seq_g, ge])[order]
-    ur, s = _refine_on_steps(u, seq_g, g, direction)
-    tau = ur - s
-    t = flow.t[s] + tau * (flow.t[s + 1] - flow.t[s])
-    return t, _interp(val[s], tau)
+def _located(flow: ExactFlow, rows: np.ndarray, directions: np.ndarray) -> list:
+    """Crossings on the flow of the functionals ``rows`` (of w) in ``directions`` (+1 rising,
+    -1 falling, 0 both), each sampled at the first 7 of the 8 points of every location step
+    (:meth:`ExactFlow.sequences`) and refined on its step's interpolating polynomial (exact
+    to round-off on the exact flow).  A functional's extrema (crossings of its derivative, the
+    functional ``row @ Jh``) join its samples, after those at the same place, so that a
+    grazing pair of crossings closer than the samples is found too.  The samples of all the
+    functionals are one array (each its own segment), as many functionals at once as
+    ``SAMPLE_VALUES`` samples allow.  Per functional: (local times [s], steps, fractions)."""
+    st = flow.location
+    L = len(st.first)
+    n = 7 * L + 1  # samples of one functional
+    u = np.append((np.arange(L)[:, None] + NODES[None, :7]).ravel(), L)  # their positions
+    per = max(1, SAMPLE_VALUES // (2 * n))
+    out: list = []
+    for lo in range(0, len(rows), per):
+        C, d = rows[lo : lo + per], np.asarray(directions[lo : lo + per], dtype=float)
+        r = len(C)
+        dC = C @ flow.ls.Jh
+        both = flow.sequences(np.vstack([dC, C]))
+        offsets = n * np.arange(r + 1)
+        where = np.tile(u, r)
+        ue, se, own = _refine_on_steps(flow, both[:r].ravel(), offsets, where, dC, 0 * d)
+        # the extrema into their functional's samples, each after the samples at or before it
+        # (7 a step before its own step, then those of its own and the next step's first)
+        nodes = se[:, None] + np.append(NODES[:7], 1.0)[None, :]
+        at = own * n + 7 * se + np.sum(nodes <= ue[:, None], axis=1)
+        ge = _interp(flow.samples(C[own], se), ue - se)
+        seq = _inserted(both[r:].ravel(), at, ge)
+        where = _inserted(where, at, ue)
+        offsets = offsets + np.searchsorted(own, np.arange(r + 1))
+        ur, s, own = _refine_on_steps(flow, seq, offsets, where, C, d)
+        tau = ur - s
+        t = st.time(flow.t, s, tau)
+        cut = np.searchsorted(own, np.arange(1, r))  # own is in order of functional
+        out += list(zip(np.split(t, cut), np.split(s, cut), np.split(tau, cut)))
+    return out
 
 
-def _refine_on_steps(u, seq, F, direction):
-    """Roots (as step index + fraction) of the functional whose samples at positions u are
-    seq, between adjacent samples of a sign change, on the steps' interpolants F (steps, 8)."""
-    S = F.shape[0]
-    i, j = brackets(seq, direction)
-    if len(i) == 0:
-        return np.zeros(0), np.zeros(0, dtype=np.int64)
+def _inserted(a: np.ndarray, at: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """``np.insert(a, at, values)`` for a few sorted places ``at``, in one copy."""
+    out = np.empty(len(a) + len(at))
+    prev = 0
+    for k, (p, value) in enumerate(zip(at.tolist(), values)):
+        out[prev + k : p + k] = a[prev:p]
+        out[p + k] = value
+        prev = p
+    out[prev + len(at) :] = a[prev:]
+    return out
+
+
+def _refine_on_steps(flow: ExactFlow, seq, offsets, where, C: np.ndarray, directions):
+    """Roots of the functionals ``C[k]``, whose samples are ``seq[offsets[k]:offsets[k+1]]``
+    at positions (location step index + fraction) ``where``, between adjacent samples of a
+    sign change in ``directions[k]``, on the interpolants of the steps they fall in.  One
+    Illinois iteration serves the brackets of them all (each converges as it would alone).
+    Returns (root positions, steps, owners), in order of functional and time."""
+    S = len(flow.location.first)
+    i, j, owner = _brackets_of_segments(seq, offsets, directions)
     # a bracket across samples hidden in the noise floor: take its last raw sign change
-    for k in np.flatnonzero(j - i > 1):
-        seg = seq[i[k] : j[k] + 1]
+    for m in np.flatnonzero(j - i > 1):
+        seg = seq[i[m] : j[m] + 1]
         opposite = np.flatnonzero(np.sign(seg[:-1]) != np.sign(seg[-1]))
-        i[k] = i[k] + int(opposite[-1])
-        j[k] = i[k] + 1
-    s = np.minimum(np.floor(u[i]).astype(np.int64), S - 1)
-    lo, hi = u[i] - s, u[j] - s
-    G = F[s]
-    tau = illinois(lambda tt: _interp(G, tt), lo, hi, seq[i], seq[j])
-    return s + tau, s
+        i[m] = i[m] + int(opposite[-1])
+        j[m] = i[m] + 1
+    s = np.minimum(np.floor(where[i]).astype(np.int64), S - 1)
+    lo, hi, f_lo, f_hi = where[i] - s, where[j] - s, seq[i], seq[j]
+    tau = lo
+    if len(owner):
+        G = flow.samples(C[owner], s)
+        if len(owner) > FEW_BRACKETS:
+            tau = illinois(lambda tt: _interp(G, tt), lo, hi, f_lo, f_hi)
+        else:
+            tau = np.array(
+                [
+                    illinois_one(lambda x, F=F: _interp_one(F, x), *ends)
+                    for F, *ends in zip(G.tolist(), lo.tolist(), hi.tolist(), f_lo, f_hi)
+                ]
+            )
+    return s + tau, s, owner
+
+
+def _brackets_of_segments(seq: np.ndarray, offsets: np.ndarray, directions):
+    """:func:`brackets` of every segment ``seq[offsets[k]:offsets[k+1]]`` in ``directions[k]``
+    at once: (i, j, segment) of each bracket, indices into ``seq``, in order.  Where the raw
+    sign changes of a segment all have significant neighbours (a smooth function), its
+    brackets are those neighbours; a segment with changes in its noise floor is left to
+    :func:`brackets` itself."""
+    directions = np.asarray(directions, dtype=float)
+    positive = seq > 0
+    change = positive[1:] != positive[:-1]
+    change[offsets[1:-1] - 1] = False  # no bracket joins two segments
+    raw = np.flatnonzero(change)
+    empty = np.zeros(0, dtype=np.int64)
+    if len(raw) == 0:
+        return empty, empty, empty
+    size = np.abs(seq)
+    floor = NOISE * np.maximum(np.maximum.reduceat(size, offsets[:-1]), 1e-300)
+    seg = np.searchsorted(offsets, raw, side="right") - 1
+    plain = (size[raw] > floor[seg]) & (size[raw + 1] > floor[seg])
+    noisy = np.unique(seg[~plain]) if not plain.all() else raw[:0]
+    keep = ~np.isin(seg, noisy) if len(noisy) else plain
+    i, j, own = raw[keep], raw[keep] + 1, seg[keep]
+    dirs = directions[own]
+    along = (dirs == 0) | (positive[j] == (dirs > 0))
+    i, j, own = i[along], j[along], own[along]
+    if len(noisy):
+        parts = [(i, j, own)]
+        for k in noisy.tolist():
+            a, b = brackets(seq[offsets[k] : offsets[k + 1]], directions[k])
+            parts.append((a + offsets[k], b + offsets[k], np.full(len(a), k)))
+        i, j, own = (np.concatenate(p) for p in zip(*parts))
+        order = np.argsort(i, kind="stable")
+        i, j, own = i[order], j[order], own[order]
+    return i, j, own
+
+
+def _interp_one(F: list[float], tau: float) -> float:
+    """:func:`_interp` of one row at one point, in plain floats."""
+    num = den = 0.0
+    for node, weight, value in zip(_NODES, _BARY, F):
+        d = tau - node
+        if d == 0.0:
+            return value
+        w = weight / d
+        num += w * value
+        den += w
+    return num / den
 
 
 def _interp(F: np.ndarray, tau: np.ndarray) -> np.ndarray:
-    """Barycentric interpolation of rows F (K, 8) on NODES at tau (K,)."""
+    """Barycentric interpolation of rows F (K, 8) on NODES at tau (K,); a few, in plain
+    floats."""
+    if len(tau) <= FEW_BRACKETS:
+        return np.array([_interp_one(f, x) for f, x in zip(F.tolist(), tau.tolist())])
     d = tau[:, None] - NODES[None, :]
     hit = d == 0
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -1197,12 +1295,12 @@ def _element_nodes(ode: ReducedODE) -> dict[str, tuple[int, int]]:
     }
 
 
-def _store(run: _Run, ev, times, values, flow: ExactFlow, value_row, run_end, t0) -> None:
+def _store(run: _Run, ev, times, values, ends, run_end, t0) -> None:
+    """A built-in event's crossings (``times`` [s], ``values``) in the run; ``ends``: its value
+    at the segment's start and at ``run_end`` (local) [m]."""
     if isinstance(ev, Rebound):
         run.rebounds[ev.node] = (times, values)
         return
-    W, _ = flow.at(np.array([0.0, run_end]))
-    ends = value_row @ W
     run.crush[ev.target] = CrushHistory(
         ev.target, times, values, (t0, float(ends[0])), (t0 + run_end, float(ends[1]))
     )
