@@ -6,9 +6,8 @@ Pipeline: :class:`Network` (nodes and elements) -> :func:`assemble` (the DAE) ->
 Conventions: SI units; one axis with +x toward the obstacle; a two-node element's deflection is
 ``x_from - x_to`` and its force is positive in compression (see ``netsim.elements.base``).
 
-The pipeline is imported with the package; the rest of the names below when first used (PEP
-562), so that a command does not pay for the modules it does not need (linearization, sweeps,
-the closed forms, the installed version's metadata: a good part of a short run).
+The closed forms, the linearization, the sweeps and ``__version__`` (the package metadata) are
+imported on first use (PEP 562): ``netsim simulate`` needs none of them.
 """
 
 from __future__ import annotations
@@ -16,8 +15,6 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
-# eager: ``assemble`` and ``reduce`` are also the names of their modules, which an import of
-# the module would bind here in place of the function
 from netsim.assemble import DAE, assemble
 from netsim.elements import Element, Parameter, TwoNodeElement, element_types, register
 from netsim.errors import (
@@ -29,29 +26,42 @@ from netsim.errors import (
 )
 from netsim.network import Network, Node
 from netsim.reduce import ReducedODE, reduce
+from netsim.results import Results
+from netsim.solve import Event, max_crush, simulate
 
-if TYPE_CHECKING:
+# a name imported on first use -> the module that defines it
+_LAZY = {
+    "closed_forms": "netsim.closed_forms",
+    "__version__": "netsim._version",
+    "Linearization": "netsim.linearization",
+    "LinearizationError": "netsim.linearization",
+    "linearize": "netsim.linearization",
+    "SweepResult": "netsim.sweeps",
+    "sweep": "netsim.sweeps",
+}
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'netsim' has no attribute {name!r}")
+    value = importlib.import_module(module)
+    if name != module.rsplit(".", 1)[-1]:  # a name in the module, not the module itself
+        value = getattr(value, name)
+    globals()[name] = value  # the next lookup is a plain attribute
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
+
+if TYPE_CHECKING:  # for type checkers and editors
     from netsim import closed_forms
     from netsim._version import __version__
     from netsim.linearization import Linearization, LinearizationError, linearize
-    from netsim.results import Results
-    from netsim.solve import Event, max_crush, simulate
     from netsim.sweeps import SweepResult, sweep
 
-# name -> the module that defines it ("" for a submodule of that name)
-_LAZY = {
-    "Event": "netsim.solve",
-    "Linearization": "netsim.linearization",
-    "LinearizationError": "netsim.linearization",
-    "Results": "netsim.results",
-    "__version__": "netsim._version",
-    "closed_forms": "",
-    "linearize": "netsim.linearization",
-    "max_crush": "netsim.solve",
-    "simulate": "netsim.solve",
-    "sweep": "netsim.sweeps",
-    "SweepResult": "netsim.sweeps",
-}
 __all__ = [
     "AccuracyError",
     "DAE",
@@ -81,20 +91,3 @@ __all__ = [
     "sweep",
     "SweepResult",
 ]
-
-
-def __getattr__(name: str) -> Any:
-    where = _LAZY.get(name)
-    if where is None:
-        raise AttributeError(f"module 'netsim' has no attribute '{name}'")
-    value = (
-        importlib.import_module(f"netsim.{name}")
-        if where == ""
-        else getattr(importlib.import_module(where), name)
-    )
-    globals()[name] = value  # once: later lookups find it as a plain attribute
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted({*globals(), *__all__})

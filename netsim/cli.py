@@ -1161,24 +1161,23 @@ class ArgumentParser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"netsim: error: {text} (see '{self.prog} --help')\n")
 
 
-class _Version(argparse.Action):
-    """argparse's ``version`` action, the version looked up only when asked for (reading the
-    installed metadata costs a run that does not print it)."""
+class _VersionAction(argparse.Action):
+    """``--version``: the version read (from the package metadata) only when asked for."""
 
-    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS):
-        super().__init__(option_strings, dest, nargs=0, default=default,
-                         help="show program's version number and exit")  # fmt: skip
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, **kwargs):
+        kwargs.setdefault("help", "show program's version number and exit")
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
 
-    def __call__(self, parser, namespace, values, option_string=None) -> None:
+    def __call__(self, parser, namespace, values, option_string=None):
         from netsim import __version__
 
-        parser._print_message(f"netsim {__version__}\n", sys.stdout)
+        print(f"netsim {__version__}")  # on stdout, as argparse's own version action
         parser.exit()
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = ArgumentParser(prog="netsim", description=__doc__)
-    p.add_argument("--version", action=_Version)
+    p.add_argument("--version", action=_VersionAction)
     sub = p.add_subparsers(dest="command", required=True)
 
     s = sub.add_parser("simulate", help="run a model file")

@@ -9,13 +9,18 @@ overflow, and a fast decay is simply a small number.
 Every node's position is an affine map of the state, ``x = Cx w`` (the zero-mass balances are
 linear), so velocities and accelerations are exact too: ``v = Cx Jh w``, ``a = Cx Jh^2 w``.
 
-The energy quadratures (dissipated power and power of sources, quadratic forms ``w^T Q w``)
-are integrated step by step with 6-point Gauss-Legendre rules on the exact flow.  The grid is
+The grid runs through every output time; its steps are filled without a loop over them: a
+run of equal steps by doubling (``Phi^(2^j)`` applied to the states known so far, log2 of the
+run's length products), each state landing on its grid time to round-off.  The energy
+quadratures (dissipated power and power of sources, quadratic forms of the node quantities)
+are integrated on every step with 6-point Gauss-Legendre rules on the exact flow.  The grid is
 fine enough that every live mode turns by at most ``KAPPA`` radians a step, where the rule is
-exact to round-off; the same samples, with the step's ends, carry an interpolating polynomial
-of every event function that is exact to round-off too, so that events are located on the
-exact flow at the cost of polynomial evaluations.  A fast mode is followed only while it is
-alive (above ``TINY`` of its scale): after that the grid coarsens.
+exact to round-off.  Events are located on steps of their own (:attr:`ExactFlow.location`,
+whole runs of grid steps as long as ``KAPPA`` allows, at least ``MIN_LOCATION_STEPS`` over a
+run): the samples at each one's Gauss nodes and ends carry an interpolating polynomial of every
+event function that is exact to round-off too, so that events are located on the exact flow at
+the cost of polynomial evaluations.  A fast mode is followed only while it is alive (above
+``TINY`` of its scale): after that the grid coarsens.
 
 A linear network driven by inputs that are polynomials in t between breakpoints (force tables,
 ramps, steps, squares and triangles; prescribed nodes whose acceleration is such a table or a
@@ -30,19 +35,26 @@ not polynomials: :func:`exact_problem` says so, and the time-steppers take them.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 
 from netsim.errors import NetsimError
+from netsim.memo import StructureMemo
 from netsim.reduce import ReducedODE
 
 KAPPA = 0.2  # |lambda| h of the fastest live mode: 31 samples a period of an oscillation
 TINY = 1e-16  # a mode below this fraction of its scale is dead: nothing can see it
 MIN_STEPS = 2000  # at least this many steps over a run (output resolution of crossings)
+MIN_LOCATION_STEPS = 128  # events are located on at least this many steps over a run
 MAX_POINTS = 500_000  # grid points; beyond, the run is refused (each event samples 8 a step)
 GAP_RTOL = 1e-9  # steps equal to this are one step (uniform grids differ by round-off only)
+EPS = float(np.finfo(float).eps)
+SQUARED = 8  # Phi^(2^j) below j = SQUARED by squaring (2^j round-offs), above by expm
+SECOND_ORDER = 1e-8  # |Jh delta| above which the flow's Taylor series over delta takes 2 terms
+BLOCK_VALUES = 1 << 20  # numbers computed at once for the energy quadratures (memory bound)
 
 _x, _w = np.polynomial.legendre.leggauss(6)
 GL_NODES, GL_WEIGHTS = (_x + 1) / 2, _w / 2  # on [0, 1]
@@ -68,8 +80,8 @@ def is_lti(ode: ReducedODE) -> bool:
 def state_space(ode: ReducedODE) -> tuple[np.ndarray, np.ndarray]:
     """(J, b) with ``s' = J s + b`` for the motion states ``s = y[:ode.n_motion]``."""
     n = ode.n_motion
-    J = ode.jac(0.0, ode.y0).toarray()[:n, :n]
-    b = ode.rhs(0.0, np.zeros(len(ode.y0)))[:n]
+    J = ode.motion_jacobian()
+    b = ode.derivatives(np.zeros(1), np.zeros((len(ode.y0), 1)))[:n, 0]
     return J, b
 
 
@@ -126,14 +138,17 @@ class LinearSystem:
 def linear_system(ode: ReducedODE) -> LinearSystem:
     """The exact affine maps of an LTI network (see the module docstring)."""
     n = ode.n_motion
-    J, b = state_space(ode)
-    Jh = np.zeros((n + 1, n + 1))
-    Jh[:n, :n] = J
-    Jh[:n, n] = b
-    # Columns: the state unit vectors, then the zero state (the affine part).
+    # Columns: the state unit vectors, then the zero state (the affine part, which gives b as
+    # state_space does: the motion rates there).
     Y = np.zeros((len(ode.y0), n + 1))
     Y[:n, :n] = np.eye(n)
-    x = ode.complete(np.zeros(n + 1), Y)[0]
+    x, v, _, F = ode.complete(np.zeros(n + 1), Y)
+    r = ode.roles
+    Jh = np.zeros((n + 1, n + 1))
+    Jh[:n, :n] = ode.motion_jacobian()
+    Jh[:n, n] = np.concatenate(
+        [v[r.inertial, n], ode.accelerations(F[:, n:])[:, 0], v[r.first_order_states, n]]
+    )
     Cx = x - x[:, n : n + 1]
     Cx[:, n] = x[:, n]
     free = np.flatnonzero(~ode.dae.fixed)
@@ -147,6 +162,38 @@ def _power_forms(ode: ReducedODE, free: np.ndarray) -> tuple[np.ndarray, np.ndar
     e_i + e_j (exact: p is quadratic).  An element's power depends on its own nodes only, so
     only pairs of variables of nodes that share an element are probed."""
     dae = ode.dae
+    nf = len(free)
+    m = 2 * nf
+    Q, iu, ju = _PROBES(
+        dae.n_nodes,
+        lambda: (dae.n_nodes, free.tobytes(), *(g.nodes.tobytes() for g in dae.groups)),
+        lambda: _probes(dae, free),
+    )
+    k = Q.shape[1]
+    x = np.repeat(dae.x0[:, None], k, axis=1)
+    v = np.zeros((dae.n_nodes, k))
+    x[free], v[free] = Q[:nf], Q[nf:]
+    forms = []
+    for p in dae.powers(x, v, np.zeros((0, k)), np.zeros(k)):
+        p = np.asarray(p, dtype=float) * np.ones(k)
+        p0, pp, pm, pij = p[0], p[1 : m + 1], p[m + 1 : 2 * m + 1], p[2 * m + 1 :]
+        P = np.zeros((m + 1, m + 1))
+        P[np.arange(m), np.arange(m)] = (pp + pm) / 2 - p0
+        P[:m, m] = P[m, :m] = (pp - pm) / 4
+        P[m, m] = p0
+        a_ij = (pij - pp[iu] - pp[ju] + p0) / 2
+        P[iu, ju] = P[ju, iu] = a_ij
+        forms.append(P)
+    return forms[0], forms[1]
+
+
+_PROBES: StructureMemo[tuple] = StructureMemo()  # see _probes
+
+
+def _probes(dae, free: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(Q, iu, ju) of :func:`_power_forms`: the probe points (columns: 0, +-e_i, e_i + e_j for
+    the pairs (iu, ju) of variables of nodes that share an element), which depend on the
+    structure alone (:mod:`netsim.memo`)."""
     nf = len(free)
     m = 2 * nf
     slot = np.full(dae.n_nodes, -1)
@@ -167,45 +214,34 @@ def _power_forms(ode: ReducedODE, free: np.ndarray) -> tuple[np.ndarray, np.ndar
     )
     eye = np.eye(m)
     Q = np.hstack([np.zeros((m, 1)), eye, -eye, eye[:, iu] + eye[:, ju]])
-    k = Q.shape[1]
-    x = np.repeat(dae.x0[:, None], k, axis=1)
-    v = np.zeros((dae.n_nodes, k))
-    x[free], v[free] = Q[:nf], Q[nf:]
-    forms = []
-    for p in dae.powers(x, v, np.zeros((0, k)), np.zeros(k)):
-        p = np.asarray(p, dtype=float) * np.ones(k)
-        p0, pp, pm, pij = p[0], p[1 : m + 1], p[m + 1 : 2 * m + 1], p[2 * m + 1 :]
-        P = np.zeros((m + 1, m + 1))
-        P[np.arange(m), np.arange(m)] = (pp + pm) / 2 - p0
-        P[:m, m] = P[m, :m] = (pp - pm) / 4
-        P[m, m] = p0
-        a_ij = (pij - pp[iu] - pp[ju] + p0) / 2
-        P[iu, ju] = P[ju, iu] = a_ij
-        forms.append(P)
-    return forms[0], forms[1]
+    return Q, iu, ju
 
 
-def step_limits(Jh: np.ndarray, w0: np.ndarray, t_end: float) -> tuple[np.ndarray, np.ndarray]:
+def step_limits(
+    Jh: np.ndarray, w0: np.ndarray, t_end: float, min_steps: int | None = MIN_STEPS
+) -> tuple[np.ndarray, np.ndarray]:
     """(times, steps): from ``times[i]`` on, steps of at most ``steps[i]`` [s] resolve every
-    mode still alive.  A mode's amplitude in w, w' and w'' is bounded from its eigenvector and
-    the initial state; it dies when that falls below TINY of the component's scale."""
-    base = t_end / MIN_STEPS
+    mode still alive (``KAPPA`` radians a step of the fastest; no more than t_end /
+    ``min_steps``, unless None).  A mode's amplitude in w, w' and w'' is bounded from its
+    eigenvector and the initial state; it dies when that falls below TINY of the component's
+    scale."""
+    base = t_end / min_steps if min_steps else np.inf
     lam, V = np.linalg.eig(Jh)
     rate = np.abs(lam)
     try:
-        cond = np.linalg.cond(V)
-        alpha = np.linalg.solve(V, w0.astype(complex)) if cond < 1e12 else None
+        sv = np.linalg.svd(V, compute_uv=False)  # its condition number: sv[0] / sv[-1]
+        good = sv[-1] > 1e-12 * sv[0]
+        alpha = np.linalg.solve(V, w0.astype(complex)) if good else None
     except np.linalg.LinAlgError:
         alpha = None
     if alpha is None:  # defective beyond repair: follow every mode over the whole run
         death = np.where(rate > 0, np.inf, 0.0)
     else:
         amp = np.abs(V) * np.abs(alpha)[None, :]  # (component, mode)
-        ratio = np.zeros(len(lam))
-        for p in range(3):  # positions, velocities, accelerations alike
-            ap = amp * rate[None, :] ** p
-            scale = ap.sum(axis=1, keepdims=True) + 1e-300
-            ratio = np.maximum(ratio, (ap / (TINY * scale)).max(axis=0))
+        # positions, velocities, accelerations alike: (derivative, component, mode)
+        ap = amp[None, :, :] * rate[None, None, :] ** np.arange(3)[:, None, None]
+        scale = ap.sum(axis=2, keepdims=True) + 1e-300
+        ratio = (ap / (TINY * scale)).max(axis=(0, 1))
         decay = -lam.real
         with np.errstate(divide="ignore"):
             death = np.where(
@@ -222,6 +258,22 @@ def step_limits(Jh: np.ndarray, w0: np.ndarray, t_end: float) -> tuple[np.ndarra
     return cuts, steps
 
 
+@dataclass
+class Steps:
+    """Steps of a flow's grid: step k starts at grid point ``first[k]`` and lasts
+    ``lengths[kind[k]]`` [s]; ``props[j]`` (8, n+1, n+1) are the exponentials of the kind-j
+    length at the sample points NODES."""
+
+    first: np.ndarray
+    kind: np.ndarray
+    lengths: np.ndarray
+    props: list[np.ndarray]
+
+    def time(self, t: np.ndarray, steps: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Local times [s] of the fractions ``tau`` of the steps ``steps`` on the grid ``t``."""
+        return t[self.first[steps]] + tau * self.lengths[self.kind[steps]]
+
+
 class TooManySteps(NetsimError):
     """The exact flow over the requested span would need more than ``MAX_POINTS`` steps."""
 
@@ -230,8 +282,9 @@ class ExactFlow:
     """The exact flow of an LTI network on a grid through the requested output times.
 
     ``t`` (grid, s), ``W`` (states ``w`` as columns), ``E`` (dissipated energy and work of
-    sources [J], rows) at every grid time; ``samples(C)`` the values of linear functionals at
-    the step ends and Gauss nodes of every step, for event location.
+    sources [J], rows) at every grid time; ``sequences(C)`` and ``samples(C, steps)`` the
+    values of linear functionals at the sample points of the location steps
+    (:attr:`location`), for event location.
     """
 
     def __init__(
@@ -243,7 +296,9 @@ class ExactFlow:
         max_points: int = MAX_POINTS,
     ):
         self.ls = ls
-        self._grid(*step_limits(ls.Jh, w0, t_end), outputs, t_end, max_points)
+        self._limits = step_limits(ls.Jh, w0, t_end, None)  # KAPPA's alone: see location
+        cuts, kappa = self._limits
+        self._grid(cuts, np.minimum(kappa, t_end / MIN_STEPS), outputs, t_end, max_points)
         self._props = [self._propagators(h) for h in self.h]
         self.W = self._propagate(w0)
         self.E = self._energies()
@@ -264,63 +319,204 @@ class ExactFlow:
                 f"stays alive over {t_end:g} s); shorten t_end, or choose a time-stepping "
                 "method (--method LSODA)"
             )
-        sub = np.repeat(gaps / q, q)  # every step's length
-        self.t = np.concatenate([[0.0], marks[0] + np.cumsum(sub)])
-        # put the marks (outputs) back bit for bit: cumulative sums drift by round-off
-        ends = np.cumsum(q)
-        self.t[ends] = marks[1:]
+        self.t_end = t_end
+        if total == len(marks):  # every gap one step: the grid is the marks
+            sub, self.t = gaps, marks
+        else:
+            sub = np.repeat(gaps / q, q)  # every step's length
+            self.t = np.concatenate([[0.0], marks[0] + np.cumsum(sub)])
+            # put the marks (outputs) back bit for bit: cumulative sums drift by round-off
+            self.t[np.cumsum(q)] = marks[1:]
         self.h, self.group = _group_steps(sub)
 
     def _propagators(self, h: float) -> np.ndarray:
-        """expm(Jh h tau) at the sample points tau of NODES (8, n+1, n+1)."""
-        return np.stack([scipy.linalg.expm(self.ls.Jh * (h * tau)) for tau in NODES])
+        """expm(Jh h tau) at the sample points tau of NODES (8, n+1, n+1); the first, tau = 0,
+        the identity."""
+        later = scipy.linalg.expm(self.ls.Jh[None, :, :] * (h * NODES[1:])[:, None, None])
+        return np.concatenate([np.eye(self.ls.Jh.shape[0])[None], later])
 
     def _propagate(self, w0: np.ndarray, resets: dict[int, tuple[slice, np.ndarray]] | None = None):
         """States at every grid point from ``w0``; ``resets``: at grid point k, rows ``sl`` of
-        the state take ``values`` (the inputs' coefficients of the piece that starts there)."""
+        the state take ``values`` (the inputs' coefficients of the piece that starts there).
+
+        A run of equal steps is filled by doubling, not step by step: with its first m columns
+        known, the next m are ``Phi^m`` times them, so a run of K steps costs log2(K) matrix
+        products.  From ``j = SQUARED`` on, ``Phi^(2^j) = expm(Jh 2^j h)`` is an exponential of
+        its own (one batched call per step length), not a power of Phi: a column is a product
+        of at most log2(K) factors, each exact to about 2^SQUARED round-offs, so its round-off
+        grows with log2(K), not with K as the powers of one rounded Phi would.  ``_runs``: the
+        runs, (first, stop) steps.
+
+        A step of a run may differ from its group's length ``h`` by up to GAP_RTOL of it: each
+        grid time is reached from the run's start plus a whole
+        number of steps ``h`` by the flow's Taylor series over the difference (second order:
+        the difference is below GAP_RTOL K of a step, and a step turns no mode by more than
+        KAPPA), so the states are those at the grid times to round-off."""
         resets = resets or {}
         W = np.empty((len(w0), len(self.t)))
         W[:, 0] = w0
-        # runs of equal steps: a block of B steps is one stacked product with Phi^1..Phi^B
-        change = np.union1d(np.flatnonzero(np.diff(self.group)) + 1, list(resets)).astype(int)
-        starts = np.concatenate([[0], change])
-        stops = np.concatenate([change, [len(self.group)]])
-        powers: dict[int, np.ndarray] = {}
-        for lo, hi in zip(starts, stops):
+        Jh = self.ls.Jh
+        norm = float(np.abs(Jh).sum(axis=1).max(initial=0.0))
+        if resets or len(self.h) > 1:
+            change = np.union1d(np.flatnonzero(np.diff(self.group)) + 1, list(resets)).astype(int)
+        else:  # one run
+            change = np.zeros(0, dtype=int)
+        starts = np.concatenate([[0], change]).tolist()
+        runs = self._runs = list(zip(starts, change.tolist() + [len(self.group)]))
+        longest: dict[int, int] = {}
+        for lo, hi in runs:
             g = int(self.group[lo])
-            if g not in powers:
-                powers[g] = _powers(self._props[g][-1], 32)
-            P = powers[g]
-            k = lo
-            while k < hi:
-                m = min(len(P), hi - k)
-                W[:, k + 1 : k + 1 + m] = (P[:m] @ W[:, k]).T
-                k += m
+            longest[g] = max(longest.get(g, 0), hi - lo)
+        doublings = self._doublings = {}  # per group, Phi^(2^j), j = 0, 1, ... (longest run)
+        for g, most in longest.items():
+            count = int(np.ceil(np.log2(most + 1)))
+            sq = doublings[g] = [self._props[g][-1]]
+            while len(sq) < min(count, SQUARED):  # squares of squares: SQUARED round-offs
+                sq.append(sq[-1] @ sq[-1])
+            powers = 2.0 ** np.arange(len(sq), count)
+            if len(powers):
+                sq += list(scipy.linalg.expm(Jh[None, :, :] * (self.h[g] * powers)[:, None, None]))
+        for lo, hi in runs:
+            g = int(self.group[lo])
+            sq = doublings[g]
+            done, need, j = 1, hi - lo + 1, 0  # columns lo .. lo + done - 1 are known
+            while done < need:
+                take = min(done, need - done)
+                W[:, lo + done : lo + done + take] = sq[j] @ W[:, lo : lo + take]
+                done += take
+                j += 1
+            h = self.h[g]
+            delta = self.t[lo + 1 : hi + 1] - (self.t[lo] + h * np.arange(1, need))
+            reach = float(np.abs(delta).max(initial=0.0)) * norm  # |Jh delta|
+            if reach:
+                block = W[:, lo + 1 : hi + 1]
+                d1 = Jh @ block
+                if reach > SECOND_ORDER:
+                    d1 += (delta / 2) * (Jh @ d1)
+                block += delta * d1
             if hi in resets:
                 sl, values = resets[hi]
                 W[sl, hi] = values
         return W
 
-    def step_values(self, C: np.ndarray) -> np.ndarray:
-        """Functionals ``C w`` (rows of C) at the 8 sample points of every step: (r, steps, 8)."""
-        r = C.shape[0]
-        out = np.empty((r, len(self.group), len(NODES)))
-        for g, props in enumerate(self._props):
-            sel = np.flatnonzero(self.group == g)
-            CP = np.einsum("ri,jik->rjk", C, props).reshape(r * len(NODES), -1)
-            vals = (CP @ self.W[:, sel]).reshape(r, len(NODES), len(sel))
-            out[:, sel, :] = vals.transpose(0, 2, 1)
+    @functools.cached_property
+    def location(self) -> Steps:
+        """The steps events are located on: each a whole number m of the grid's steps within a
+        run of equal ones, m as large as ``KAPPA`` radians of the fastest live mode (at the
+        run's start) and t_end / ``MIN_LOCATION_STEPS`` allow.  Their interpolants are exact to
+        round-off for the same reason the grid's are; the grid's own steps may be far shorter
+        (outputs, ``MIN_STEPS``), which locating on them would only pay for.  m is a power of
+        two, whose whole step's exponential the doubling has (``_doublings``); the rest of a
+        run (fewer than m steps) is located on its own grid steps, whose exponentials are
+        known."""
+        cuts, kappa = self._limits
+        base = self.t_end / MIN_LOCATION_STEPS
+        first, kind, keys = [], [], {(g, 0): g for g in range(len(self.h))}  # (group, log2 m)
+        for lo, hi in self._runs:
+            g = int(self.group[lo])
+            h = self.h[g]
+            limit = min(base, kappa[np.searchsorted(cuts, self.t[lo], side="right") - 1])
+            # (limit / h may not even be finite: compared as lengths first)
+            p = 0 if limit < 2 * h else int(np.log2(min(hi - lo, limit / h)))
+            m = 1 << p
+            full = (hi - lo) // m
+            k = keys.setdefault((g, p), len(keys))
+            first += [lo + m * np.arange(full), np.arange(lo + m * full, hi)]
+            kind += [np.full(full, k), np.full(hi - lo - m * full, g)]
+        lengths = np.array([self.h[g] * 2.0**p for g, p in keys])
+        props = list(self._props)
+        for g, p in list(keys)[len(self._props) :]:
+            # at the Gauss nodes c 2^p h: the grid step's exponentials at c h, squared p times
+            # (as the doubling squares its first powers), or their own exponentials
+            if p <= SQUARED:
+                gauss = self._props[g][1:-1]
+                for _ in range(p):
+                    gauss = gauss @ gauss
+            else:
+                gauss = scipy.linalg.expm(
+                    self.ls.Jh[None, :, :] * (self.h[g] * 2.0**p * GL_NODES)[:, None, None]
+                )
+            props.append(np.concatenate([self._props[g][:1], gauss, self._doublings[g][p][None]]))
+        return Steps(np.concatenate(first), np.concatenate(kind), lengths, props)
+
+    def sequences(self, C: np.ndarray) -> np.ndarray:
+        """The functionals ``C w`` (rows of C) in time order at the first 7 sample points of
+        every location step (its start and Gauss nodes) and at the end of the last:
+        (rows, 7 steps + 1)."""
+        st = self.location
+        r, n1 = C.shape
+        out = np.empty((r, 7 * len(st.first) + 1))
+        body = out[:, :-1].reshape(r, -1, 7)  # a view: row, step, node
+        for k, props in enumerate(st.props):
+            CP = np.einsum("in,jnm->ijm", C, props[:7]).reshape(r * 7, n1)  # (row, node)
+            sel = slice(None) if len(st.lengths) == 1 else np.flatnonzero(st.kind == k)
+            vals = self.W[:, st.first[sel]].T @ CP.T  # (steps, row node)
+            body[:, sel, :] = vals.reshape(-1, r, 7).transpose(1, 0, 2)
+        out[:, -1] = C @ (st.props[st.kind[-1]][-1] @ self.W[:, st.first[-1]])
+        return out
+
+    def samples(self, C: np.ndarray, steps: np.ndarray) -> np.ndarray:
+        """The functionals ``C[k] w`` (C: (K, n+1), or one row for all) at the 8 sample points
+        of the location steps ``steps[k]`` (K,): (K, 8)."""
+        st = self.location
+        steps = np.asarray(steps, dtype=np.int64)
+        if C.ndim == 1:
+            C = np.broadcast_to(C, (len(steps), self.W.shape[0]))
+        kinds = st.kind[steps]
+        if len(steps) and (kinds == kinds[0]).all():  # one kind of step (the common case)
+            W = self.W[:, st.first[steps]]
+            return np.einsum("kn,jnk->kj", C, st.props[kinds[0]] @ W)
+        out = np.empty((len(steps), len(NODES)))
+        for k in np.unique(kinds):
+            sel = np.flatnonzero(kinds == k)
+            W = self.W[:, st.first[steps[sel]]]
+            out[sel] = np.einsum("kn,jnk->kj", C[sel], st.props[k] @ W)
         return out
 
     def _energies(self) -> np.ndarray:
-        inc = np.zeros((2, len(self.group)))
+        """Dissipated energy and work of sources [J] at every grid point: the Gauss rule on
+        each step.  A power form P on the node quantities q = G w is diagonalised (on the
+        quantities it holds), P = V diag(d) V^T, so that its power is sum_k d_k (V_k^T q)^2:
+        the projections, of the scale of the node quantities, at the Gauss points of a block
+        of steps are one product with W, and the powers one more."""
+        ls = self.ls
+        nodes, n1 = len(GL_NODES), self.W.shape[0]
+        act = np.flatnonzero(np.any((ls.Pd != 0) | (ls.Ps != 0), axis=1))
+        rows, coef = [], []
+        for k, P in enumerate((ls.Pd, ls.Ps)):
+            if not P.any():  # no such power (no damper, or no source)
+                continue
+            d, V = np.linalg.eigh(P[act][:, act])
+            # below this, an eigenvalue is the round-off of a zero one (the form's null space)
+            keep = np.abs(d) > len(act) * EPS * np.abs(d).max(initial=0.0)
+            rows.append(V[:, keep].T @ ls.G[act])
+            coef.append(np.zeros((2, int(keep.sum()))))
+            coef[-1][k] = d[keep]
+        if not rows:
+            return np.zeros((2, len(self.t)))
+        R = np.vstack(rows)  # (r, n+1): the projections
+        # per form, the Gauss weight times the eigenvalue of every (node, projection) product
+        Cw = (GL_WEIGHTS[:, None, None] * np.hstack(coef)[None, :, :]).transpose(1, 0, 2)
+        Cw = Cw.reshape(2, -1)
+        S = len(self.group)
+        inc = np.empty((2, S))
+        block = max(1, BLOCK_VALUES // (nodes * len(R)))
         for g, props in enumerate(self._props):
-            sel = np.flatnonzero(self.group == g)
-            Ws = self.W[:, sel]
-            for j, wt in enumerate(GL_WEIGHTS):
-                pd, ps = self._powers(self.t[sel] + GL_NODES[j] * self.h[g], props[j + 1] @ Ws)
-                inc[:, sel] += (wt * self.h[g]) * np.vstack([pd, ps])
-        return np.hstack([np.zeros((2, 1)), np.cumsum(inc, axis=1)])
+            RP = (R @ props[1 : nodes + 1]).reshape(-1, n1)  # (nodes r, n+1)
+            if len(self.h) == 1:  # every step: slices, no gathering
+                for lo in range(0, S, block):
+                    y = RP @ self.W[:, lo : min(lo + block, S)]
+                    inc[:, lo : lo + block] = Cw @ (y * y)
+                continue
+            every = np.flatnonzero(self.group == g)
+            for lo in range(0, len(every), block):
+                sel = every[lo : lo + block]
+                y = RP @ self.W[:, sel]
+                inc[:, sel] = Cw @ (y * y)
+        inc *= np.diff(self.t)  # each step's own length (within GAP_RTOL of its group's)
+        E = np.zeros((2, S + 1))
+        np.cumsum(inc, axis=1, out=E[:, 1:])
+        return E
 
     def _powers(self, t: np.ndarray, W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(dissipated power, power of sources) [W] at local times t with states W."""
@@ -329,6 +525,8 @@ class ExactFlow:
     def at(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(W, E) at arbitrary times in the run: exact, from the grid point at or below."""
         times = np.asarray(times, dtype=float)
+        if len(times) == len(self.t) and np.array_equal(times, self.t):  # the grid itself
+            return self.W.copy(), self.E.copy()
         k = np.clip(np.searchsorted(self.t, times, side="right") - 1, 0, len(self.t) - 1)
         W = self.W[:, k].copy()
         E = self.E[:, k].copy()
@@ -348,20 +546,20 @@ class ExactFlow:
         return out
 
 
-def _powers(P: np.ndarray, count: int) -> np.ndarray:
-    out = np.empty((count,) + P.shape)
-    out[0] = P
-    for j in range(1, count):
-        out[j] = P @ out[j - 1]
-    return out
-
-
 def _group_steps(sub: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Distinct step lengths (equal to GAP_RTOL counts as equal) and each step's group."""
+    """Distinct step lengths and each step's group: a group holds the steps within GAP_RTOL
+    of its shortest (not a chain of neighbours each that close: its steps stay that close to
+    its mean length, which :meth:`ExactFlow._propagate` makes good)."""
+    if len(sub) and sub.max() <= sub.min() * (1 + GAP_RTOL):  # a uniform grid: one group
+        return np.array([sub.mean()]), np.zeros(len(sub), dtype=np.int64)
     order = np.argsort(sub, kind="stable")
     s = sub[order]
-    new = np.concatenate([[True], s[1:] > s[:-1] * (1 + GAP_RTOL)])
-    ids = np.cumsum(new) - 1
+    ids = np.empty(len(s), dtype=np.int64)
+    lo, k = 0, 0
+    while lo < len(s):
+        hi = int(np.searchsorted(s, s[lo] * (1 + GAP_RTOL), side="right"))
+        ids[lo:hi] = k
+        lo, k = hi, k + 1
     group = np.empty(len(sub), dtype=np.int64)
     group[order] = ids
     h = np.bincount(ids, weights=s) / np.bincount(ids) if len(s) else s
@@ -576,7 +774,7 @@ def driven_system(ode: ReducedODE, t0: float, t_end: float) -> DrivenSystem:
         deriv = A * fact / np.where(tiny, 1.0, h)[None, :, None] ** np.arange(D + 1)
     chains = deriv.transpose(1, 2, 0).reshape(len(h), (D + 1) * r)  # [c, c', ..., c^(D)]
     m = n + (D + 1) * r + 1
-    J = ode.jac(t0, ode.y0).toarray()[:n, :n]
+    J = ode.motion_jacobian(t0)
     B = scale[:, None] * U  # sigma - sigma_ref = B c
     Jh = np.zeros((m, m))
     Jh[:n, :n] = J
@@ -596,11 +794,13 @@ def driven_system(ode: ReducedODE, t0: float, t_end: float) -> DrivenSystem:
     return DrivenSystem(ode, Jh, Cx, float(t0), edges, chains, np.linalg.eigvals(J))
 
 
-def _driven_limits(eigenvalues: np.ndarray, t_end: float, last: float):
+def _driven_limits(
+    eigenvalues: np.ndarray, t_end: float, last: float, min_steps: int | None = MIN_STEPS
+):
     """(cuts, steps) as :func:`step_limits` gives, for a driven network: every mode may be
     excited anew at each breakpoint, so it lives until ``LIFE`` decay lengths after the last
     one, ``last`` [s] (local time)."""
-    base = t_end / MIN_STEPS
+    base = t_end / min_steps if min_steps else np.inf
     rate, decay = np.abs(eigenvalues), -eigenvalues.real
     with np.errstate(divide="ignore"):
         death = np.where(
@@ -633,12 +833,10 @@ class DrivenFlow(ExactFlow):
         inside = starts < t_end
         starts = starts[inside]
         last = float(starts[-1]) if len(starts) else 0.0
-        self._grid(
-            *_driven_limits(ls.eigenvalues, t_end, last),
-            np.concatenate([outputs, starts]),
-            t_end,
-            max_points,
-        )
+        self._limits = _driven_limits(ls.eigenvalues, t_end, last, None)  # see location
+        cuts, kappa = self._limits
+        marks = np.concatenate([outputs, starts])
+        self._grid(cuts, np.minimum(kappa, t_end / MIN_STEPS), marks, t_end, max_points)
         at = np.searchsorted(self.t, starts)
         sl = ls.chain_rows
         resets = {int(k): (sl, c) for k, c in zip(at, ls.chains[1:][inside])}
@@ -654,6 +852,7 @@ class DrivenFlow(ExactFlow):
         # equal steps into blocks of columns (one evaluation of the network per block)
         nodes = len(GL_NODES)
         inc = np.zeros((2, len(self.group)))
+        steps = np.diff(self.t)
         block = max(1, 100_000 // max(self.W.shape[0], 1) // nodes)
         pending: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
 
@@ -662,7 +861,7 @@ class DrivenFlow(ExactFlow):
             tg = np.concatenate([p[1] for p in pending]).ravel()
             Wg = np.concatenate([p[2] for p in pending], axis=1).reshape(self.W.shape[0], -1)
             pd, ps = self._powers(tg, Wg)
-            hs = self.h[self.group[sel]]
+            hs = steps[sel]  # each step's own length (within GAP_RTOL of its group's)
             inc[0, sel] = (pd.reshape(-1, nodes) @ GL_WEIGHTS) * hs
             inc[1, sel] = (ps.reshape(-1, nodes) @ GL_WEIGHTS) * hs
             pending.clear()
