@@ -257,10 +257,9 @@ def loading(table: Table, sizes: list[int], repeat: int, folder: Path) -> None:
 
 # -- 5. marked places: sweeps and Modelica -------------------------------------------------------
 def sweep(table: Table) -> None:
-    # [sweep] netsim sweep (issue 11) is being built on another branch: its benchmark, a sweep
-    # of 10,000 Maxwell variants (one by one, local parallel, vectorised) against hand-written
-    # LSODA runs, goes here.
-    table.note("[sweep] 10,000 Maxwell variants: not measured yet (netsim sweep is not merged)")
+    # sweeps take minutes at the issue's sizes: their own script, which times the hand-written
+    # LSODA loop and netsim's sweep in alternating blocks
+    table.note("[sweep] run python benchmarks/sweep_maxwell.py --variants 1000 10000")
 
 
 def modelica(table: Table, n: int, repeat: int) -> None:
