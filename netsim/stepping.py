@@ -3,9 +3,9 @@
 solve_ivp with dense output keeps every step's interpolant of every state until the run ends,
 and the energies ride along as states, so the solver's error control and right-hand side pay
 for them.  A linear time-invariant network without modes or user events is instead stepped
-here by scipy's own explicit Runge-Kutta solvers (the classes solve_ivp drives) on its motion states
-only, ``s' = J s + b`` one sparse product, and the steps' interpolants are used in blocks of
-about ``BLOCK_VALUES`` numbers, then dropped:
+here by scipy's own solver classes (the ones solve_ivp drives: ``STREAMED``) on its motion
+states only, ``s' = J s + b`` one sparse product, and the steps' interpolants are used in
+blocks of about ``BLOCK_VALUES`` numbers, then dropped:
 
 * the output states are interpolated at the output times, as solve_ivp's ``t_eval`` does;
 * the dissipated energy and the sources' work are integrated over each step by Boole's rule
@@ -83,9 +83,9 @@ class Streamed:
 
 def streamable(ode, method) -> bool:
     """True when :func:`run` can take this segment: linear and time invariant, no internal
-    states, no modes, energies the last two states, and an explicit Runge-Kutta method (whose
-    interpolants are as accurate as its steps: LSODA's and BDF's, of lower order at times,
-    would make the quadrature of the energies the weak link of the energy balance)."""
+    states, no modes, energies the last two states, and a method in ``STREAMED`` (LSODA's
+    interpolant, of low order at times, would make the quadrature of the energies the weak
+    link of its energy balance: LSODA keeps the energies as states, on solve_ivp)."""
     from netsim.linear import is_lti
 
     return (
