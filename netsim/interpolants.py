@@ -122,8 +122,9 @@ def _bdf_arrays(interps) -> tuple:
     k = max(f.order for f in interps)
     B, n = len(interps), interps[0].D.shape[1]
     shift, denom = np.zeros((B, k)), np.ones((B, k))
-    coef = np.zeros((B, n, k))
+    coef = np.zeros((B, k, n))  # kept (B, k, n) in memory: a step's product is one gemm
     for s, f in enumerate(interps):
         shift[s, : f.order], denom[s, : f.order] = f.t_shift, f.denom
-        coef[s, :, : f.order] = f.D[1:].T
-    return "bdf", shift, denom, np.stack([f.D[0] for f in interps]), coef
+        coef[s, : f.order] = f.D[1 : f.order + 1]
+    base = np.stack([f.D[0] for f in interps])
+    return "bdf", shift, denom, base, coef.transpose(0, 2, 1)

@@ -926,11 +926,25 @@ def _run_streamed(ode, t0, t_end, t_out, method, rtol, atol, builtin, progress) 
         MAX_RHS_CALLS,
         DIVERGED,
     )
-    run = _Run(out.t, out.Y, None, start=t0)
+    run = _Run(out.t, out.Y, _affine_motion(ode, table, out.Y), start=t0)
     for k, e in enumerate(builtin):
         times, values = out.crossings[k]
         _store_ivp(run, e, times, values, t0, out.first[k], out.t_end, out.last[k])
     return run
+
+
+def _affine_motion(ode, table, Y: np.ndarray) -> tuple | None:
+    """(x, v, a, z) of every node at the output states Y of a linear time-invariant segment,
+    from :meth:`ReducedODE.motion_maps`: a = V (J s + b) exactly, where ``ode.motion`` takes a
+    central difference along the path for the zero-mass nodes (most of the time of a
+    thousand-unit Maxwell chain's outputs); None when the maps do not exist."""
+    maps = ode.motion_maps()
+    if maps is None:
+        return None
+    X, x_c, V, v_c = maps
+    S = Y[: ode.n_motion]
+    acc = V @ (table._J @ S + table._b[:, None])
+    return X @ S + x_c[:, None], V @ S + v_c[:, None], acc, np.zeros((0, Y.shape[1]))
 
 
 def _joined(pieces: list):

@@ -8,11 +8,12 @@ states only, ``s' = J s + b`` one sparse product, and the steps' interpolants ar
 blocks of about ``BLOCK_VALUES`` numbers, then dropped:
 
 * the output states are interpolated at the output times, as solve_ivp's ``t_eval`` does;
-* the dissipated energy and the sources' work are integrated over each step by Boole's rule
-  on the powers at the event samples (see ``NODES``; DOP853: see ``GAUSS_POINTS``), so the
-  energy balance checks the motion the stepper produced;
-* the crush peaks and rebounds are sampled ``SUBSAMPLES`` times a step and refined in the
-  block by the Illinois method, between the two samples where the sign changes.
+* the dissipated energy and the sources' work are integrated over each step by Gauss-Legendre
+  on the powers at points of each step's interpolant (see ``GAUSS_POINTS``), so the energy
+  balance checks the motion the stepper produced;
+* the crush peaks and rebounds are sampled at some of those points and at each step's end
+  (see ``DETECT_POINTS``) and refined in the block by the Illinois method on the event's own
+  polynomial, between the two samples where the sign changes.
 
 A sign only counts where |g| exceeds the noise floor, ``NOISE`` times the event's largest value
 over the run (see :mod:`netsim.events`), which is known only at the end.  So crossings are found
@@ -37,34 +38,26 @@ from netsim.interpolants import Pairs, rk_rows, stacked
 
 EXPLICIT = ("RK45", "RK23", "DOP853")
 STREAMED = (*EXPLICIT, "BDF")
-SUBSAMPLES = 4  # event samples per step (the last the step's end)
 BLOCK_VALUES = 1_000_000  # numbers of step interpolants used at once
 ROUND_OFF = 1e-13  # relative round-off of an event function from an interpolant
-# The powers are integrated on the event samples themselves, at 0, 1/4, ... 1 of each step:
-# over a step by Boole's rule (the quartic through them, exact to degree 5), up to an output
-# instant u of its step by the integral of that quartic from 0 to u (Boole's at u = 1).
-NODES = np.linspace(0.0, 1.0, SUBSAMPLES + 1)
-_TO_COEF = np.linalg.inv(np.vander(NODES, increasing=True))  # samples -> monomial coefficients
 
-
-# DOP853's interpolant is of degree 7 and its steps long (up to about 3 rad of the fastest
-# mode): Boole's rule would be the weak link of its energy balance (a hundred times the
-# motion's error, found in review). Its powers, of degree 14 along the interpolant, are
-# integrated exactly by Gauss-Legendre on 8 points of their own.
+# The powers are integrated over each step by Gauss-Legendre on points of their own: 3 points
+# (exact to degree 5, as Boole's rule on 5) on steps whose interpolant is of degree 3 or 4;
+# 8 on DOP853's, of degree 7 along which the powers are of degree 14 (Boole's rule was the
+# weak link of its energy balance, a hundred times the motion's error, found in review).
 GAUSS_POINTS = {"DOP853": 8}
+DEFAULT_GAUSS_POINTS = 3
+# The events are sampled at some of those points and at each step's end: every sample is an
+# evaluation of every event on the stacked interpolants, and a step's error control resolves
+# each mode it carries in a few samples (DOP853's long steps are sampled 4 times).
+DETECT_POINTS = {"DOP853": (2, 4, 6)}
+DEFAULT_DETECT_POINTS = (1,)  # the middle of 3
 
 
 def _gauss(points: int) -> tuple[np.ndarray, np.ndarray]:
     """Gauss-Legendre nodes and weights on [0, 1]."""
     x, w = np.polynomial.legendre.leggauss(points)
     return (x + 1) / 2, w / 2
-
-
-def integral_weights(u: np.ndarray) -> np.ndarray:
-    """Weights (len(u), SUBSAMPLES + 1) of the samples at ``NODES`` that give the integral
-    over [0, u] of the polynomial through them (times the step's length)."""
-    m = np.arange(1, SUBSAMPLES + 2)
-    return (np.asarray(u, dtype=float)[:, None] ** m / m) @ _TO_COEF
 
 
 @dataclass
@@ -173,7 +166,9 @@ class _Stream:
 
     def __init__(self, ode, table, t0: float, t_out, directions: np.ndarray, method: str) -> None:
         self.ode, self.table, self.t_out = ode, table, t_out
-        self.gauss = _gauss(GAUSS_POINTS[method]) if method in GAUSS_POINTS else None
+        self.gauss = _gauss(GAUSS_POINTS.get(method, DEFAULT_GAUSS_POINTS))
+        self.detect = np.array(DETECT_POINTS.get(method, DEFAULT_DETECT_POINTS))
+        self.per_step = len(self.detect) + 1  # event samples a step (the last its end)
         self.affine = _affine(table)
         self.maps = ode.motion_maps()
         self.directions = directions
@@ -197,7 +192,6 @@ class _Stream:
             self.out_Y.append(y0[:, None].copy())
         self.t_last = t0
         self.y_last = y0[: ode.n_motion].copy()
-        self.P_last = self._powers(np.array([t0]), self.y_last[:, None])[:, 0]  # [W]
 
     def add(self, interp, t_old: float, t_new: float, y_new: np.ndarray) -> None:
         self.steps.append((interp, t_old, t_new, y_new.copy()))
@@ -218,38 +212,30 @@ class _Stream:
         y_new = np.stack([s[3] for s in steps])  # (B, n)
         sol = _Padded(OdeSolution(np.concatenate([[t_old[0]], t_new]), interps), self.size)
         h = t_new - t_old
-        frac = NODES[1:-1]
-        inner = _at_fractions(sol, t_old, h, frac)  # (n, B, SUBSAMPLES - 1)
-        S = np.concatenate([inner, y_new.T[:, :, None]], axis=2).reshape(len(y_new[0]), -1)
-        ts = np.hstack([t_old[:, None] + frac[None, :] * h[:, None], t_new[:, None]]).ravel()
-        if self.gauss is None:
-            P = self._powers(ts, S).reshape(2, len(h), SUBSAMPLES)
-            # the powers at every node of each step (its start: the previous step's end)
-            P = np.concatenate(
-                [np.hstack([self.P_last[:, None], P[:, :-1, -1]])[:, :, None], P], axis=2
-            )
-            self.P_last = P[:, -1, -1].copy()
-            gained = (P @ integral_weights(np.ones(1))[0]) * h  # (2, B)
+        B, n = y_new.shape
+        theta, weight = self.gauss
+        Sg = _at_fractions(sol, t_old, h, theta)  # (n, B, points)
+        tg = (t_old[:, None] + theta[None, :] * h[:, None]).ravel()
+        Pg = self._powers(tg, Sg.reshape(n, -1)).reshape(2, B, -1)
+        gained = (Pg @ weight) * h  # (2, B) [J]
 
-            def partial(step, u):
-                return np.einsum("ekj,kj->ek", P[:, step, :], integral_weights(u)) * h[step]
-
-        else:  # Gauss-Legendre on points of its own, to the step's end or an output instant
-            theta, weight = self.gauss
-            Sg = _at_fractions(sol, t_old, h, theta)
-            tg = (t_old[:, None] + theta[None, :] * h[:, None]).ravel()
-            Pg = self._powers(tg, Sg.reshape(Sg.shape[0], -1)).reshape(2, len(h), -1)
-            gained = (Pg @ weight) * h
-
-            def partial(step, u):
-                span = (u * h[step])[:, None]
-                tq = (t_old[step, None] + theta[None, :] * span).ravel()
-                Pq = self._powers(tq, sol.sol(tq)).reshape(2, len(step), -1)
-                return (Pq @ weight) * span[:, 0]
+        def partial(step, u):  # what steps ``step`` gained up to their fractions ``u``
+            frac = u[:, None] * theta[None, :]
+            Sq = _at_fractions(sol, t_old, h, frac, step).reshape(n, -1)
+            tq = (t_old[step, None] + frac * h[step, None]).ravel()
+            Pq = self._powers(tq, Sq).reshape(2, len(step), -1)
+            return (Pq @ weight) * (u * h[step])
 
         E_start = self._energies(gained)
         self._outputs(sol, t_old, t_new, h, y_new, E_start, partial)
-        self._detect(sol, ts, S, t_old, h)
+        # the event samples: some of the Gauss points, then the step's end
+        S = np.empty((n, B, self.per_step))
+        S[:, :, :-1] = Sg[:, :, self.detect]
+        S[:, :, -1] = y_new.T
+        frac = np.append(theta[self.detect], 1.0)
+        ts = (t_old[:, None] + frac[None, :] * h[:, None]).ravel()
+        ts[self.per_step - 1 :: self.per_step] = t_new  # the step's end exactly
+        self._detect(sol, ts, S.reshape(n, -1), t_old, h)
         self.t_last, self.y_last = float(t_new[-1]), y_new[-1]
 
     def _full(self, S: np.ndarray) -> np.ndarray:
@@ -369,7 +355,7 @@ class _Stream:
             flat = (lo < 0) & (np.sign(g_lo) == np.sign(g_hi))
             r = np.where(flat, t_old[0], t_lo)
             go = np.flatnonzero(~flat & (g_lo != 0))
-            step = np.maximum(hi, 0) // SUBSAMPLES  # the step each bracket lies in
+            step = np.maximum(hi, 0) // self.per_step  # the step each bracket lies in
             arrays = stacked(sol) if self.affine is not None else None
             if arrays is not None:  # the events' own polynomials on each bracket's step
                 form, starts, hs, y_old, coef = arrays
@@ -527,27 +513,45 @@ def _poly(R, r0, ev, step, y_old, coef) -> tuple[np.ndarray, np.ndarray]:
     return y, c
 
 
-def _at_fractions(sol, t_old: np.ndarray, h: np.ndarray, theta: np.ndarray) -> np.ndarray:
-    """Motion states at ``t_old + theta h`` of every step of ``sol``, (n, B, len(theta)):
-    the explicit Runge-Kutta interpolants stacked and evaluated at once, others step by step."""
+def _at_fractions(sol, t_old: np.ndarray, h: np.ndarray, theta: np.ndarray, steps=None):
+    """Motion states at ``t_old + theta h`` of steps ``steps`` of ``sol`` (default: every
+    step; ``theta`` (m,) for all of them or (len(steps), m) each), (n, B, m): the explicit
+    Runge-Kutta and BDF interpolants stacked and evaluated at once, others step by step."""
+    every = steps is None
+    steps = np.arange(len(t_old)) if every else np.asarray(steps)
+    theta = np.broadcast_to(theta, (len(steps), np.shape(theta)[-1]))
     arrays = stacked(sol)
     if arrays is None:
-        return np.stack([f(t + theta * dt) for f, t, dt in zip(sol.interpolants, t_old, h)], axis=1)
+        parts = [sol.interpolants[i](t_old[i] + th * h[i]) for i, th in zip(steps, theta)]
+        return np.stack(parts, axis=1)
     kind, shift, hs, y_old, coef = arrays  # y_old (B, n), coef (B, n, K)
-    if kind == "bdf":  # the products of (t - shift_i) / denom_i, (B, K, m)
-        t = t_old[:, None, None] + theta[None, None, :] * h[:, None, None]
-        p = np.cumprod((t - shift[:, :, None]) / hs[:, :, None], axis=1)
-        out = y_old[:, :, None] + coef @ p
-    elif kind == "rk":  # y_old + h Q [x, x^2, ...]
-        B, n, K = coef.shape
-        powers = theta[None, :] ** np.arange(1, K + 1)[:, None]  # (K, m)
-        out = (coef.reshape(B * n, K) @ powers).reshape(B, n, -1)  # one product, not B
-        out *= hs[:, None, None]
-        out += y_old[:, :, None]
-    else:  # DOP853's nested form, as scipy evaluates it
+    m = theta.shape[1]
+    if kind == "bdf":  # base + D [p_1, p_2, ...]: the products of (t - shift_i) / denom_i
+        t = (t_old[steps, None] + theta * h[steps, None])[:, None, :]
+        p = np.cumprod((t - shift[steps, :, None]) / hs[steps, :, None], axis=1)  # (B, K, m)
+        out = np.empty((len(steps), m, y_old.shape[1]))
+        cT = coef.transpose(0, 2, 1)  # (B, K, n), contiguous (see interpolants._bdf_arrays)
+        for j, s in enumerate(steps):  # B small products: numpy's batched matmul is slower
+            out[j] = p[j].T @ cT[s]
+        out += y_old[steps, None, :]
+        return out.transpose(2, 0, 1)
+    if kind == "rk":  # y_old + h Q [x, x^2, ...]
         K = coef.shape[2]
-        out = np.zeros((*y_old.shape, len(theta)))
-        for i in range(K - 1, -1, -1):
-            out = (out + coef[:, :, i, None]) * (theta if (K - 1 - i) % 2 == 0 else 1 - theta)
-        out = out + y_old[:, :, None]
+        if every:  # one product, not B
+            B, n = y_old.shape
+            powers = theta[0][None, :] ** np.arange(1, K + 1)[:, None]  # (K, m)
+            out = (coef.reshape(B * n, K) @ powers).reshape(B, n, -1)
+        else:
+            powers = theta[:, None, :] ** np.arange(1, K + 1)[None, :, None]  # (B, K, m)
+            out = np.stack([coef[s] @ pw for s, pw in zip(steps, powers)])
+        out *= hs[steps, None, None]
+        out += (y_old if every else y_old[steps])[:, :, None]
+        return out.transpose(1, 0, 2)
+    y_old, coef = y_old[steps], coef[steps]
+    K = coef.shape[2]  # DOP853's nested form, as scipy evaluates it
+    th = theta[:, None, :]
+    out = np.zeros((*y_old.shape, m))
+    for i in range(K - 1, -1, -1):
+        out = (out + coef[:, :, i, None]) * (th if (K - 1 - i) % 2 == 0 else 1 - th)
+    out = out + y_old[:, :, None]
     return out.transpose(1, 0, 2)
