@@ -210,13 +210,17 @@ def cmd_linearize(args: argparse.Namespace) -> int:
 
 
 MAX_TRANSITIONS_SHOWN = 50
+# rows of each table of the summary: a chain of 10,000 masses would print 20,000 lines (and
+# take a third of its run to format them); --out FILE.json has every one, key summary
+MAX_ROWS_SHOWN = 100
 G = 9.80665  # standard gravity [m/s^2]: decelerations print in g
 
 
 def summary(name: str, net, res) -> str:
     """The table ``netsim simulate`` prints for every mass: the maximum (largest) crush and its
     time, the first peak and its time, the rebound velocity and its time; for every mass and
-    driven node the peak deceleration (sampled) and the 3 ms cumulative clip; then the mode
+    driven node the peak deceleration (sampled) and the 3 ms cumulative clip (each table its
+    first ``MAX_ROWS_SHOWN`` rows, then how many more there are); then the mode
     transitions (time, element, old and new mode), the energy balance, and the solver's
     warnings and fallbacks."""
     lines = [
@@ -237,7 +241,8 @@ def summary(name: str, net, res) -> str:
     # masses first, then the elements whose deflection was asked for (simulate.max_crush); a
     # set: a list's lookups made the table of 10,000 masses take seconds
     masses = set(res.masses)
-    for m in sorted(res.crush, key=lambda target: target not in masses):
+    crushes = sorted(res.crush, key=lambda target: target not in masses)
+    for m in crushes[:MAX_ROWS_SHOWN]:
         C, t_m = res.max_crush(m)
         P, t_p = res.first_peak(m)
         v_r, t_r = res.rebound(m) if m in masses else (math.nan, math.nan)
@@ -246,17 +251,19 @@ def summary(name: str, net, res) -> str:
             f"{num(v_r, '.4f'):>17}{num(t_r, '.2f', 1e3):>10}"
             + ("   (still rising at the end of the run)" if res.max_crush_at_end(m) else "")
         )
+    lines += _more(len(crushes))
     driven = [n for n, nd in net.nodes.items() if nd.prescribed is not None]
     decel = [m for m in (*res.masses, *driven) if f"{m}.a" in res.data]
     if decel:
         lines.append(f"{'node':<12}{'peak decel [g]':>15}{'at [ms]':>10}{'3 ms clip [g]':>15}")
-        clips = res.clips(decel)
-        for m in decel:
+        clips = res.clips(decel[:MAX_ROWS_SHOWN])
+        for m in decel[:MAX_ROWS_SHOWN]:
             d, t_d = res.peak_decel(m)
             lines.append(
                 f"{m:<12}{num(d, '.3f', 1 / G):>15}{num(t_d, '.2f', 1e3):>10}"
                 f"{num(clips[m], '.3f', 1 / G):>15}"
             )
+        lines += _more(len(decel))
     if res.transitions:
         lines.append(f"{len(res.transitions)} mode transition(s):")
         lines.append(f"  {'t [ms]':>12}  {'element':<16}{'old mode':<14}new mode")
@@ -274,6 +281,15 @@ def summary(name: str, net, res) -> str:
     for w in res.info.get("warnings", []):
         lines.append(f"warning: {w}")
     return "\n".join(lines)
+
+
+def _more(rows: int) -> list[str]:
+    """The line that says how many rows of a table the summary left out, if any."""
+    if rows <= MAX_ROWS_SHOWN:
+        return []
+    return [
+        f"... and {rows - MAX_ROWS_SHOWN:,} more (all of them in --out FILE.json, key summary)"
+    ]
 
 
 # -- check ---------------------------------------------------------------------------------------

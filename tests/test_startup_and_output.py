@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import os
+import re
 import subprocess
 import sys
 import time
@@ -114,20 +115,35 @@ def _many_masses(n: int):
     return res, SimpleNamespace(nodes={m: node for m in names}, elements={})
 
 
-def test_the_summary_of_many_masses_costs_in_proportion():
-    """The summary looked each target up in the list of masses: O(n^2), seconds at 10,000
-    masses; a set makes it O(n): ten times the masses, about ten times the time."""
-    from netsim.cli import summary
+def test_the_summary_of_many_masses_shows_the_first_rows_and_the_json_has_all():
+    """A chain of 10,000 masses printed 20,000 lines; the summary shows each table's first
+    MAX_ROWS_SHOWN rows and says how many more there are, and the key figures (--out JSON,
+    key summary) have every mass."""
+    from netsim import cli
 
-    small, large = _many_masses(1000), _many_masses(10000)
-    text = summary("many", large[1], large[0])
-    assert text.count("\nm9999 ") == 2  # its crush row and its deceleration row
+    res, net = _many_masses(250)
+    lines = cli.summary("many", net, res).splitlines()
+    shown = cli.MAX_ROWS_SHOWN
+    rows = [ln.split()[0] for ln in lines if re.match(r"m\d+ ", ln)]
+    assert rows == 2 * [f"m{i}" for i in range(shown)]
+    more = f"... and {250 - shown:,} more (all of them in --out FILE.json, key summary)"
+    assert lines.count(more) == 2
+    few, net_few = _many_masses(shown)
+    assert not any(ln.startswith("...") for ln in cli.summary("few", net_few, few).splitlines())
+    assert sorted(res.key_figures()) == sorted(f"m{i}" for i in range(250))
 
-    def best(case) -> float:
+
+def test_the_key_figures_of_many_masses_cost_in_proportion():
+    """They looked each target up in the list of masses: O(n^2), seconds at 10,000 masses; a
+    set makes it O(n): ten times the masses, about ten times the time."""
+    small, large = _many_masses(1000)[0], _many_masses(10000)[0]
+    assert large.key_figures()["m9999"]["max_crush"] == 1.0
+
+    def best(res) -> float:
         times = []
         for _ in range(3):
             start = time.process_time()
-            summary("many", case[1], case[0])
+            res.key_figures()
             times.append(time.process_time() - start)
         return min(times)
 
