@@ -126,17 +126,20 @@ def _evaluate(ode: ReducedODE, run: Any, free: np.ndarray):
             F = dae.forces(x, v, z, t[sl])
             for i in dae.prescribed:
                 cols.setdefault(f"reaction.{i}", []).append(dae.mass[i] * a[i] - F[i])
+    def joined(parts: list[np.ndarray]) -> np.ndarray:  # one block: no copy
+        return parts[0] if len(parts) == 1 else np.hstack(parts)
+
     data: dict[str, np.ndarray] = {}
     for q in "xva":
-        stack = np.hstack(cols[q])
+        stack = joined(cols[q])
         for row, i in enumerate(free):
             data[f"{dae.node_names[i]}.{q}"] = stack[row]
     for i in dae.prescribed:
-        data[f"{dae.node_names[i]}.f"] = np.hstack(cols[f"reaction.{i}"])
+        data[f"{dae.node_names[i]}.f"] = joined(cols[f"reaction.{i}"])
     for g in dae.groups:
         for q in [o.name for o in g.declared_outputs]:
             if f"{id(g)}.{q}" in cols:
-                stack = np.hstack(cols[f"{id(g)}.{q}"])
+                stack = joined(cols[f"{id(g)}.{q}"])
                 for k, name in enumerate(g.names):
                     data[f"{name}.{q}"] = stack[k]
     lay = ode.layout

@@ -104,7 +104,7 @@ def _summary(model: Any) -> _Summary:
                 if target is None or values is None or isinstance(values, list):
                     continue
                 for port in range(nodes.shape[1]):
-                    np.add.at(target, nodes[:, port], np.abs(values[:, 0]))
+                    target += np.bincount(nodes[:, port], np.abs(values[:, 0]), n)
         return _Summary(np.asarray(dae.mass, float), np.asarray(dae.fixed, bool), k, c, cols)
     index = {name: i for i, name in enumerate(model.nodes)}
     n = len(index)

@@ -272,10 +272,28 @@ def _seconds(value, name: str) -> float:
         raise NetsimError(f"{name} must be a time in s, got {value!r}") from None
 
 
+def _all_finite(arrays: list[np.ndarray]) -> bool:
+    """Whether every value of ``arrays`` is finite: the columns that are rows of one block (as
+    the results table's are) checked in their block at once, when it is finite throughout
+    (else column by column); a thousand-mass chain has 7,000 columns, 10,000 masses 70,000."""
+    blocks: dict[int, np.ndarray] = {}
+    alone = []
+    for a in arrays:
+        base = a.base if isinstance(a.base, np.ndarray) else None
+        if base is not None:
+            blocks[id(base)] = base
+        else:
+            alone.append(np.ravel(a))
+    if alone and not np.isfinite(np.concatenate(alone)).all():
+        return False
+    if all(np.isfinite(b).all() for b in blocks.values()):
+        return True
+    return all(np.isfinite(a).all() for a in arrays)
+
+
 def _fails(res: Results, method: str, rtol: float, atol: float) -> str:
     """Why a result is not acceptable ('' when it is)."""
-    arrays = [res.t, *res.data.values(), *res.energy.values()]
-    if not np.isfinite(np.concatenate(arrays)).all():  # one pass: thousands of columns
+    if not _all_finite([res.t, *res.data.values(), *res.energy.values()]):
         return "it is not finite"
     if not res.info["energy_checked"]:
         return ""
@@ -1099,7 +1117,8 @@ class _EventTable:
     def __init__(self, ode: ReducedODE, builtin) -> None:
         index = {n: i for i, n in enumerate(ode.dae.node_names)}
         zero = ode.dae.n_nodes  # an appended row of zeros
-        pairs = _element_nodes(ode)
+        elements = any(not isinstance(ev, Rebound) and ev.target not in index for ev in builtin)
+        pairs = _element_nodes(ode) if elements else {}
         p, q = np.empty(len(builtin), dtype=np.int64), np.full(len(builtin), zero)
         self.rebound = np.array([isinstance(ev, Rebound) for ev in builtin], dtype=bool)
         for k, ev in enumerate(builtin):
@@ -1302,10 +1321,10 @@ def _locate_builtin_ivp(ode, run: _Run, builtin, sol, dense, run_end) -> None:
 
 def _element_nodes(ode: ReducedODE) -> dict[str, tuple[int, int]]:
     return {
-        name: (int(g.nodes[k, 0]), int(g.nodes[k, 1]))
+        name: (p, q)
         for g in ode.dae.groups
         if g.nodes.shape[1] == 2
-        for k, name in enumerate(g.names)
+        for name, (p, q) in zip(g.names, g.nodes.tolist())
     }
 
 

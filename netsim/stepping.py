@@ -289,6 +289,8 @@ class _Stream:
         """Sign changes of the events on the block's samples (motion states S at instants
         ts), refined where they match the event's direction; plateaus' largest |g| kept for the
         final floor."""
+        if not len(self.first):  # no built-in events (simulate(max_crush_of=[]))
+            return
         if self.affine is not None and stacked(sol) is not None:
             Rg, g0 = self.affine[:2]
             G = Rg @ S + g0[:, None]
@@ -462,8 +464,10 @@ def _kept(found: list[tuple], carry: np.ndarray, floor: np.ndarray, n_ev: int):
     pick = lead[ev] + rank
     real = np.isfinite(roots[pick])  # in the event's direction
     ev, pick = ev[real], pick[real]  # grouped by event, in time order within each
-    bounds = np.cumsum(np.bincount(ev, minlength=n_ev))[:-1]
-    return list(zip(np.split(roots[pick], bounds), np.split(values[pick], bounds)))
+    ends = np.cumsum(np.bincount(ev, minlength=n_ev)).tolist()
+    roots, values = roots[pick], values[pick]
+    # slices, not np.split: its Python loop costs ten times as much per event
+    return [(roots[a:b], values[a:b]) for a, b in zip([0, *ends[:-1]], ends)]
 
 
 def _affine(table):

@@ -155,3 +155,36 @@ def test_dop853_energy_is_as_accurate_as_its_motion(rtol):
     e_err = np.max(np.abs(res.energy["dissipated"] - ref.energy["dissipated"])) / ref.energy_scale
     assert e_err <= max(x_err, 10 * rtol * 1e-2)
     assert res.energy_balance_error < 100 * rtol
+
+
+@pytest.mark.parametrize("method", ["RK45", "BDF"])
+def test_a_run_without_builtin_events_is_the_exact_paths_motion(method):
+    """max_crush_of=[]: no crush peak or rebound is located (the stepper raised IndexError on
+    a block with no events, found in review); the motion and the energy still agree with the
+    exact path."""
+    net = _chain(8)
+    ex = netsim.simulate(net, 0.2, dt=1e-3, method="exact")
+    res = netsim.simulate(net, 0.2, dt=1e-3, method=method, rtol=1e-10, atol=1e-13,
+                          max_crush_of=[])  # fmt: skip
+    assert res.info["method"] == method and not res.crush and not res.rebounds
+    tol = 1e-6 if method == "BDF" else 1e-8
+    for i in range(8):
+        scale = np.max(np.abs(ex[f"m{i}.x"])) + 1e-12
+        assert np.max(np.abs(res[f"m{i}.x"] - ex[f"m{i}.x"])) <= tol * scale, i
+    assert np.allclose(res.energy["dissipated"], ex.energy["dissipated"], rtol=tol, atol=1e-12)
+    assert res.energy_balance_error < 1e-7
+
+
+def test_the_finite_check_reads_blocks_and_loose_columns():
+    """simulate refuses a result that is not finite: a NaN in a column that is a row of a
+    block, in a column of its own, or in a block's row that is no column (ignored)."""
+    from netsim.solve import _all_finite
+
+    block = np.ones((3, 5))
+    rows = [block[0], block[2]]
+    assert _all_finite([np.ones(4), *rows])
+    block[1, 2] = np.nan  # a row no column shows
+    assert _all_finite([np.ones(4), *rows])
+    block[2, 4] = np.inf
+    assert not _all_finite([np.ones(4), *rows])
+    assert not _all_finite([np.array([1.0, np.nan]), np.ones((2, 2))[0]])
