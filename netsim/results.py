@@ -155,8 +155,10 @@ def _evaluate(ode: ReducedODE, run: Any, free: np.ndarray):
 def _merge_crush(segments, t_end: float) -> dict[str, CrushHistory]:
     """One history per target over the whole run: every segment's peaks, the peaks at the
     switches between segments, and the run's two ends."""
-    out = {}
     first = segments[0][1].crush
+    if len(segments) == 1:  # the run's own histories (a thousand-mass chain has 1,000)
+        return dict(first)
+    out = {}
     for target in first:
         times, values = [], []
         for k, (ode, run, _) in enumerate(segments):

@@ -219,15 +219,8 @@ class _Stream:
         Pg = self._powers(tg, Sg.reshape(n, -1)).reshape(2, B, -1)
         gained = (Pg @ weight) * h  # (2, B) [J]
 
-        def partial(step, u):  # what steps ``step`` gained up to their fractions ``u``
-            frac = u[:, None] * theta[None, :]
-            Sq = _at_fractions(sol, t_old, h, frac, step).reshape(n, -1)
-            tq = (t_old[step, None] + frac * h[step, None]).ravel()
-            Pq = self._powers(tq, Sq).reshape(2, len(step), -1)
-            return (Pq @ weight) * (u * h[step])
-
         E_start = self._energies(gained)
-        self._outputs(sol, t_old, t_new, h, y_new, E_start, partial)
+        self._outputs(sol, t_old, t_new, h, y_new, E_start)
         # the event samples: some of the Gauss points, then the step's end
         S = np.empty((n, B, self.per_step))
         S[:, :, :-1] = Sg[:, :, self.detect]
@@ -261,10 +254,10 @@ class _Stream:
         self.E = ends[:, -1].copy()
         return starts.T
 
-    def _outputs(self, sol, t_old, t_new, h, y_new, E_start, partial) -> None:
-        """The output states in the block: at the requested times (interpolated, energies to
-        the instant by ``partial(step, u)``: what step ``step`` gained up to its fraction
-        ``u``), or at every step's end."""
+    def _outputs(self, sol, t_old, t_new, h, y_new, E_start) -> None:
+        """The output states in the block: at the requested times (interpolated; the energies
+        to the instant by Gauss-Legendre on the part of its step before it), or at every step's
+        end."""
         n = self.ode.n_motion
         if self.t_out is None:
             Y = np.empty((self.size, len(t_new)))
@@ -279,16 +272,22 @@ class _Stream:
             return
         step = np.minimum(np.searchsorted(t_new, tt, side="left"), len(t_new) - 1)
         u = (tt - t_old[step]) / h[step]  # the fraction of its step each output time is at
+        theta, weight = self.gauss
+        frac = np.hstack([u[:, None] * theta[None, :], u[:, None]])  # Gauss points, the instant
+        S = _at_fractions(sol, t_old, h, frac, step)  # (n, outputs, points + 1)
+        tq = (t_old[step, None] + frac[:, :-1] * h[step, None]).ravel()
+        P = self._powers(tq, S[:, :, :-1].reshape(n, -1)).reshape(2, len(tt), -1)
         Y = np.empty((self.size, len(tt)))
-        Y[:n] = sol.sol(tt)
-        Y[n:] = E_start[step].T + partial(step, u)
+        Y[:n] = S[:, :, -1]
+        Y[n:] = E_start[step].T + (P @ weight) * (u * h[step])
         self.out_t.append(tt)
         self.out_Y.append(Y)
 
     def _detect(self, sol, ts, S, t_old, h) -> None:
         """Sign changes of the events on the block's samples (motion states S at instants
         ts), refined where they match the event's direction; plateaus' largest |g| kept for the
-        final floor."""
+        final floor.  Most events have none in a block (a node the wave has not reached, or one
+        moving one way): their rows only update the floor, the plateau and the last sign."""
         if not len(self.first):  # no built-in events (simulate(max_crush_of=[]))
             return
         if self.affine is not None and stacked(sol) is not None:
@@ -296,16 +295,32 @@ class _Stream:
             G = Rg @ S + g0[:, None]
         else:
             G, _ = self.table.values(ts, self._full(S))
-        n_ev, width = G.shape
         absG = np.abs(G)
-        self.scale = np.maximum(self.scale, absG.max(axis=1, initial=0.0))
+        top = absG.max(axis=1, initial=0.0)
+        self.scale = np.maximum(self.scale, top)
         floor = NOISE * np.maximum(self.scale, 1e-300)
-        sig = absG > floor[:, None]
+        pos, neg = G > floor[:, None], G < -floor[:, None]
+        prev = self.prev_sign
+        # no crossing: every sample significant of the sign before (or the first sign), or none
+        all_pos = pos.all(axis=1) & (prev >= 0)
+        all_neg = neg.all(axis=1) & (prev <= 0)
+        quiet = all_pos | all_neg | ~(pos.any(axis=1) | neg.any(axis=1))
+        q = np.flatnonzero(quiet)
+        self.carry[q] = np.maximum(self.carry[q], top[q])
+        prev[q] = np.where(all_pos[q], 1, np.where(all_neg[q], -1, prev[q]))
+        busy = np.flatnonzero(~quiet)
+        if len(busy):
+            F = pos[busy].view(np.int8) - neg[busy].view(np.int8)  # +1, -1, 0: insignificant
+            self._crossings(sol, ts, t_old, busy, G[busy], absG[busy], F)
+        self.edge_g = G[:, -1].copy()
+
+    def _crossings(self, sol, ts, t_old, ev, G, absG, F) -> None:
+        """The crossings of events ``ev`` on their samples G (|G| ``absG``, significant signs
+        F), refined; their plateaus' tops and last signs updated."""
+        n_ev, width = G.shape
         # the sign of the last significant sample up to each one (the one before the block
         # first), forward-filled across insignificant samples where a row has them
-        F = np.sign(G).astype(np.int8)
-        F[~sig] = 0
-        F = np.hstack([self.prev_sign[:, None], F])
+        F = np.hstack([self.prev_sign[ev, None], F])
         holes = np.flatnonzero((F == 0).any(axis=1))
         if len(holes):
             sub = F[holes]
@@ -313,11 +328,11 @@ class _Stream:
             np.maximum.accumulate(at, axis=1, out=at)
             F[holes] = np.take_along_axis(sub, at, axis=1)
         # a crossing at each significant sample whose sign differs from the last one's
-        k, c = np.nonzero((F[:, 1:] != F[:, :-1]) & (F[:, :-1] != 0))
-        g_c = G[k, c]
+        kl, c = np.nonzero((F[:, 1:] != F[:, :-1]) & (F[:, :-1] != 0))
+        g_c = G[kl, c]
         # the largest |g| of each plateau: from the row's start (or a crossing) to the next
-        starts = np.concatenate([np.arange(n_ev) * width, k * width + c])
-        kind = np.concatenate([np.zeros(n_ev, dtype=np.int8), np.ones(len(k), dtype=np.int8)])
+        starts = np.concatenate([np.arange(n_ev) * width, kl * width + c])
+        kind = np.concatenate([np.zeros(n_ev, dtype=np.int8), np.ones(len(kl), dtype=np.int8)])
         order = np.lexsort((kind, starts))
         starts, kind = starts[order], kind[order]
         length = np.diff(np.append(starts, n_ev * width))
@@ -326,33 +341,37 @@ class _Stream:
         where = np.flatnonzero(kind == 1)
         before_top = top[where - 1].copy()
         first = kind[where - 1] == 0  # the row's first crossing: with what came before
-        before_top[first] = np.maximum(before_top[first], self.carry[k[first]])
+        carry = self.carry[ev]
+        before_top[first] = np.maximum(before_top[first], carry[kl[first]])
         row_seg = np.flatnonzero(kind == 0)
         last_seg = np.append(row_seg[1:], len(starts)) - 1  # each row's last segment
         has = last_seg > row_seg
-        self.carry = np.where(has, top[last_seg], np.maximum(self.carry, top[row_seg]))
+        self.carry[ev] = np.where(has, top[last_seg], np.maximum(carry, top[row_seg]))
+        self.prev_sign[ev] = F[:, -1]
+        k = ev[kl]  # the events of the crossings
         # refine the crossings in the event's direction, between the last sample of the other
         # sign and the next one (all in one step of this block)
         d = self.directions[k]
         match = (d == 0) | (np.sign(g_c) == d)
         roots, values = np.full(len(k), np.nan), np.full(len(k), np.nan)
-        mk, mc = k[match], c[match]
+        ml, mc = kl[match], c[match]
+        mk = ev[ml]
         if len(mk):
             # the bracket: the last sample of the other sign before the crossing, and the next
             lo = mc - 1
-            sign = np.sign(G[mk, mc])
-            other = np.sign(G[mk, np.maximum(lo, 0)]) == -sign
+            sign = np.sign(G[ml, mc])
+            other = np.sign(G[ml, np.maximum(lo, 0)]) == -sign
             far = np.flatnonzero((lo >= 0) & ~other)  # insignificant samples in between
             if len(far):
-                rows = G[mk[far]]
+                rows = G[ml[far]]
                 before = np.arange(width)[None, :] < mc[far, None]
                 opposite = (np.sign(rows) == -sign[far, None]) & before
                 last = width - 1 - np.argmax(opposite[:, ::-1], axis=1)
                 lo[far] = np.where(opposite.any(axis=1), last, -1)
             t_lo = np.where(lo >= 0, ts[np.maximum(lo, 0)], t_old[0])
-            g_lo = np.where(lo >= 0, G[mk, np.maximum(lo, 0)], self.edge_g[mk])
+            g_lo = np.where(lo >= 0, G[ml, np.maximum(lo, 0)], self.edge_g[mk])
             hi = lo + 1
-            t_hi, g_hi = ts[hi], G[mk, hi]
+            t_hi, g_hi = ts[hi], G[ml, hi]
             # no sign left at the block's start: the change was in a stretch of noise before
             flat = (lo < 0) & (np.sign(g_lo) == np.sign(g_hi))
             r = np.where(flat, t_old[0], t_lo)
@@ -394,8 +413,6 @@ class _Stream:
             roots[match] = r
             values[match] = value(r)
         self.found.append((k, np.sign(g_c), before_top, roots, values))
-        self.prev_sign = F[:, -1].copy()
-        self.edge_g = G[:, -1].copy()
 
     # -- the end ---------------------------------------------------------------------------
     def finish(self) -> Streamed:
