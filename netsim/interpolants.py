@@ -101,7 +101,11 @@ def stacked(ode_solution):
     if not small:
         pass  # implicit interpolants, or too many to copy: the caller goes step by step
     elif kinds == {RkDenseOutput}:
-        out = ("rk", *_arrays(interps), np.stack([f.Q for f in interps]))
+        # kept (n, steps, k) in memory, read (steps, n, k): the samples of every step at once
+        # are then one product that gives them (n, steps, points), as the caller reads them
+        t_old, h = np.array([f.t_old for f in interps]), np.array([f.h for f in interps])
+        y_old = np.stack([f.y_old for f in interps], axis=1).T
+        out = ("rk", t_old, h, y_old, np.stack([f.Q for f in interps], axis=1).transpose(1, 0, 2))
     elif kinds == {Dop853DenseOutput}:
         out = ("dop853", *_arrays(interps), np.stack([np.stack(f.F, axis=1) for f in interps]))
     else:

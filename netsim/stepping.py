@@ -558,15 +558,18 @@ def _at_fractions(sol, t_old: np.ndarray, h: np.ndarray, theta: np.ndarray, step
         return out.transpose(2, 0, 1)
     if kind == "rk":  # y_old + h Q [x, x^2, ...]
         K = coef.shape[2]
-        if every:  # one product, not B
-            B, n = y_old.shape
+        if every:  # one product, in the caller's layout (see interpolants.stacked)
+            by_state = coef.transpose(1, 0, 2)  # (n, B, K), contiguous
+            n, B = by_state.shape[:2]
             powers = theta[0][None, :] ** np.arange(1, K + 1)[:, None]  # (K, m)
-            out = (coef.reshape(B * n, K) @ powers).reshape(B, n, -1)
-        else:
-            powers = theta[:, None, :] ** np.arange(1, K + 1)[None, :, None]  # (B, K, m)
-            out = np.stack([coef[s] @ pw for s, pw in zip(steps, powers)])
+            out = (by_state.reshape(n * B, K) @ powers).reshape(n, B, -1)
+            out *= hs[None, :, None]
+            out += y_old.T[:, :, None]
+            return out
+        powers = theta[:, None, :] ** np.arange(1, K + 1)[None, :, None]  # (B, K, m)
+        out = np.stack([coef[s] @ pw for s, pw in zip(steps, powers)])
         out *= hs[steps, None, None]
-        out += (y_old if every else y_old[steps])[:, :, None]
+        out += y_old[steps][:, :, None]
         return out.transpose(1, 0, 2)
     y_old, coef = y_old[steps], coef[steps]
     K = coef.shape[2]  # DOP853's nested form, as scipy evaluates it
