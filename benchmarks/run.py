@@ -178,6 +178,10 @@ def chain(table: Table, kind: str, n: int, repeat: int, folder: Path) -> None:
     t_ours = in_process(ours_solve, repeat)
     t_hand = in_process(hand_solve, repeat)
     table.row(f"{label}: in-process solve / hand-written", t_ours, t_hand, "s", "<= 1.2" * small)
+    # where the difference goes: the same run without locating any crush peak or rebound
+    # (max_crush_of=[]): the motion, the outputs and the energy account only
+    bare = in_process(lambda: netsim.simulate(net, max_crush_of=[], **settings), repeat)
+    table.row(f"{label}: in-process, no peaks located / hand-written", bare, t_hand, "s")
     res, sol = runs["netsim"], runs["hand"]
     table.note(f"netsim chose {res.info.get('method', '?')}")
     x_ours = np.array([res["n1.x"], res[f"n{n}.x"]])
