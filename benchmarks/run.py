@@ -19,8 +19,11 @@ the kernel's ``ru_maxrss`` of each process):
 3. the chain of N Maxwell elements (zero-mass joints) against its hand-written reduction;
 4. loading and assembly from YAML of chains of 10k, 100k and 1M elements, per stage, with
    each stage's growth exponent (time ~ size^p between the smallest and largest size);
-5. [sweep] and [modelica] places: rumoca (a Modelica compiler with a Python interface, in the
-   ``bench`` extra) runs the same chain when it is installed.
+5. [sweep]: its own script, benchmarks/sweep_maxwell.py;
+6. [modelica]: the N-mass chain in process in netsim and, where they are installed (the
+   ``bench`` extra), in two Modelica compilers from the package index: rumoca (BDF and RK45)
+   and pymoca to CasADi's CVODES and IDAS (benchmarks/compilers.py): time to the first result
+   from the model's text, solve alone, and accuracy against the exact solution.
 """
 
 from __future__ import annotations
@@ -266,41 +269,113 @@ def sweep(table: Table) -> None:
     table.note("[sweep] run python benchmarks/sweep_maxwell.py --variants 1000 10000")
 
 
-def modelica(table: Table, n: int, repeat: int) -> None:
-    """The mass chain in rumoca (``pip install rumoca``, extra ``bench``), side by side."""
+def modelica(table: Table, n: int, repeat: int, folder: Path) -> None:
+    """The mass chain in Modelica compilers from the package index (rumoca; pymoca with
+    CasADi's CVODES and IDAS; extra ``bench``), side by side with netsim, all in this process
+    at the benchmark's tolerances and output grid: the time to the first result from the
+    model's text (parse, compile, solve), the solve alone (compiled once), and the error of x
+    of the first and last mass on the grid against the exact solution; times against the
+    hand-written solve_ivp timed here. A compiler that is not installed is skipped."""
+    import compilers
+    import hand
+    import numpy as np
+
+    import netsim
+    from netsim import spec
+
+    names = ["x[1]", f"x[{n}]"]
+    _, exact = chains.mass_chain_exact(n)
+    x_exact = exact[[0, n - 1]]
+
+    def error(x) -> str:
+        return f"{np.abs(x - x_exact).max() / np.abs(x_exact).max():.1e}"
+
+    hand_t = in_process(lambda: hand.solve("mass", n), repeat)
+    table.note(
+        f"[modelica] the {n:,}-mass chain in process, rtol {chains.RTOL:g}, atol "
+        f"{chains.ATOL:g}, output every {chains.DT * 1e3:g} ms; first column: the compiler's "
+        f"time; baseline: hand-written solve_ivp (RK45, x error "
+        f"{error(hand.solve('mass', n).y[[0, n - 1]])} relative to max |x|)"
+    )
+
+    def side_by_side(who: str, first, solve, integrator: str) -> None:
+        last = {}
+        t_first = in_process(first, repeat)
+        t_solve = in_process(lambda: last.update(run=solve()), repeat)
+        table.row(f"[modelica] {who}: first result / hand solve_ivp", t_first, hand_t, "s")
+        table.row(f"[modelica] {who}: solve alone / hand solve_ivp", t_solve, hand_t, "s")
+        table.note(f"[modelica] {who}: x error {error(last['run'][1])}; {integrator}")
+
+    path = chains.write(folder / f"modelica-mass-{n}.yaml", chains.mass_chain_yaml(n))
+
+    def netsim_run(net, settings):
+        res = netsim.simulate(net, **settings)
+        return res, np.array([res["n1.x"], res[f"n{n}.x"]])
+
+    def netsim_first():
+        model = spec.load(path)
+        net = model.network()
+        return netsim_run(net, model.run_settings(net=net))
+
+    model = spec.load(path)
+    net = model.network()
+    settings = model.run_settings(net=net)
+    method = netsim_run(net, settings)[0].info.get("method", "?")
+    side_by_side(
+        "netsim",
+        netsim_first,
+        lambda: netsim_run(net, settings),
+        f"from the YAML model file; netsim chose {method}",
+    )
+
+    source = chains.mass_chain_modelica(n)
     try:
         import rumoca
     except ImportError:
         table.note("[modelica] rumoca not installed (pip install -e .[bench]): skipped")
+    else:
+        compiled = compilers.rumoca_compile(source)
+        for solver, integrator in (
+            ("bdf", "diffsol's BDF, the one rumoca's default solver 'auto' picks"),
+            ("rk-like", "rumoca's explicit adaptive RK45"),
+        ):
+            # rumoca's simulate lowers the DAE for its solver on every call: a run of 1/100
+            # of an output step shows that share of the solve
+            setup = in_process(
+                lambda solver=solver: compilers.rumoca_solve(
+                    compiled, solver, names, t_end=chains.DT / 100, dt=chains.DT / 100
+                ),
+                repeat,
+            )
+            side_by_side(
+                f"rumoca {solver}",
+                lambda solver=solver: compilers.rumoca_solve(
+                    compilers.rumoca_compile(source), solver, names
+                ),
+                lambda solver=solver: compilers.rumoca_solve(compiled, solver, names),
+                f"{integrator}; rumoca {rumoca.version()}; of the solve, {setup:.3g} s is "
+                f"setup (a run of {chains.DT / 100 * 1e3:g} ms)",
+            )
+    try:
+        import casadi
+        import pymoca
+    except ImportError:
+        table.note("[modelica] pymoca or casadi not installed (pip install -e .[bench]): skipped")
         return
-    import hand
-    import numpy as np
-
-    source = chains.mass_chain_modelica(n)
-    config = rumoca.SimConfig(rtol=chains.RTOL, atol=chains.ATOL)
-    grid = {"t": (0.0, chains.T_END), "dt": chains.DT, "config": config}
-    result = {}
-
-    def first_result():
-        model = rumoca.Session().loads(source, model="Chain")
-        result["r"] = model.simulate(**grid)
-
-    compiled = rumoca.Session().loads(source, model="Chain")
-    first = in_process(first_result, repeat)
-    solve = in_process(lambda: compiled.simulate(**grid), repeat)
-    hand_t = in_process(lambda: hand.solve("mass", n), repeat)
-    label = f"{n:,}-mass chain"
-    table.row(f"[modelica] rumoca {label}: compile + solve / hand", first, hand_t, "s")
-    table.row(f"[modelica] rumoca {label}: solve / hand-written", solve, hand_t, "s")
-    r = result["r"]
-    names = list(r.names)
-    y = r.to_numpy()
-    x = np.array([y[names.index("x[1]")], y[names.index(f"x[{n}]")]])
-    _, exact = chains.mass_chain_exact(n)
-    x_exact = exact[[0, n - 1]]
-    error = np.abs(x - x_exact).max() / np.abs(x_exact).max()
-    table.note(f"[modelica] rumoca's x against the exact solution: {error:.1e} (relative)")
-    table.note("[modelica] pymoca (Modelica to CasADi): not wired in yet")
+    dae = compilers.pymoca_dae(source)
+    for method, integrator in (
+        ("cvodes", "CVODES BDF + Newton (sparse LU) on the ODE solved out of pymoca's DAE"),
+        ("idas", "IDAS BDF on pymoca's DAE as it is (x' and z algebraic; sparse QR)"),
+    ):
+        built = compilers.casadi_integrator(dae, method)
+        side_by_side(
+            f"pymoca+{method.upper()}",
+            lambda method=method: compilers.casadi_solve(
+                compilers.casadi_integrator(compilers.pymoca_dae(source), method), names
+            ),
+            lambda built=built: compilers.casadi_solve(built, names),
+            f"{integrator}; pymoca {pymoca.__version__}, CasADi {casadi.__version__}",
+        )
 
 
 PARTS = ("cold-start", "chain", "maxwell", "loading", "sweep", "modelica")
@@ -336,7 +411,7 @@ def main(argv: list[str] | None = None) -> None:
         if "sweep" not in skip:
             sweep(table)
         if "modelica" not in skip:
-            modelica(table, masses[0], repeat)
+            modelica(table, masses[0], repeat, folder)
 
 
 if __name__ == "__main__":
