@@ -78,7 +78,8 @@ def mass_chain_exact(masses: int, t_end: float = T_END, dt: float = DT):
 
 
 def mass_chain_modelica(masses: int) -> str:
-    """The mass chain in Modelica (for rumoca)."""
+    """The mass chain in Modelica, class ``Chain`` (rumoca and pymoca both read its ``for``
+    equations; benchmarks/compilers.py)."""
     return f"""
 model Chain
   parameter Integer n = {masses};
