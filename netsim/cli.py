@@ -236,7 +236,11 @@ def summary(name: str, net, res) -> str:
         )
 
     def num(value: float, fmt: str, scale: float = 1.0) -> str:
-        return "-" if math.isnan(value) else format(value * scale, fmt)
+        if math.isnan(value):
+            return "-"
+        text = format(value * scale, fmt)
+        # a node that never decelerates: 0.000, not -0.000
+        return text[1:] if text.startswith("-") and float(text) == 0 else text
 
     # masses first, then the elements whose deflection was asked for (simulate.max_crush); a
     # set: a list's lookups made the table of 10,000 masses take seconds

@@ -49,6 +49,7 @@ KAPPA = 0.2  # |lambda| h of the fastest live mode: 31 samples a period of an os
 TINY = 1e-16  # a mode below this fraction of its scale is dead: nothing can see it
 MIN_STEPS = 2000  # at least this many steps over a run (output resolution of crossings)
 MIN_LOCATION_STEPS = 128  # events are located on at least this many steps over a run
+OWNED_VALUES = 2_000_000  # (functional, step) pairs sampled at once, 8 numbers each
 MAX_POINTS = 500_000  # grid points; beyond, the run is refused (each event samples 8 a step)
 GAP_RTOL = 1e-9  # steps equal to this are one step (uniform grids differ by round-off only)
 EPS = float(np.finfo(float).eps)
@@ -455,11 +456,16 @@ class ExactFlow:
         out[:, -1] = C @ (st.props[st.kind[-1]][-1] @ self.W[:, st.first[-1]])
         return out
 
-    def samples(self, C: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    def samples(self, C: np.ndarray, steps: np.ndarray, owner=None) -> np.ndarray:
         """The functionals ``C[k] w`` (C: (K, n+1), or one row for all) at the 8 sample points
-        of the location steps ``steps[k]`` (K,): (K, 8)."""
+        of the location steps ``steps[k]`` (K,): (K, 8).  With ``owner`` (K,), functional
+        ``C[owner[k]]`` for step ``steps[k]``: each functional is carried through the step's
+        propagators once (R 8 n^2), not once per step it is asked at (K 8 n^2: 25 s of a
+        150-mass chain's exact run, whose thousands of brackets share 300 functionals)."""
         st = self.location
         steps = np.asarray(steps, dtype=np.int64)
+        if owner is not None:
+            return self._owned_samples(C, steps, np.asarray(owner, dtype=np.int64))
         if C.ndim == 1:
             C = np.broadcast_to(C, (len(steps), self.W.shape[0]))
         kinds = st.kind[steps]
@@ -471,6 +477,23 @@ class ExactFlow:
             sel = np.flatnonzero(kinds == k)
             W = self.W[:, st.first[steps[sel]]]
             out[sel] = np.einsum("kn,jnk->kj", C[sel], st.props[k] @ W)
+        return out
+
+    def _owned_samples(self, C: np.ndarray, steps: np.ndarray, owner: np.ndarray) -> np.ndarray:
+        st = self.location
+        out = np.empty((len(steps), len(NODES)))
+        kinds = st.kind[steps]
+        for k in np.unique(kinds):
+            sel = np.flatnonzero(kinds == k)
+            used, row = np.unique(owner[sel], return_inverse=True)
+            first, col = np.unique(st.first[steps[sel]], return_inverse=True)
+            if len(used) * len(first) > OWNED_VALUES:  # too many pairs: step by step
+                W = self.W[:, st.first[steps[sel]]]
+                out[sel] = np.einsum("kn,jnk->kj", C[owner[sel]], st.props[k] @ W)
+                continue
+            CP = np.einsum("rn,jnm->rjm", C[used], st.props[k])  # (functional, node, n+1)
+            M = CP.reshape(-1, CP.shape[2]) @ self.W[:, first]  # (functional node, step)
+            out[sel] = M.reshape(len(used), len(NODES), -1)[row, :, col]
         return out
 
     def _energies(self) -> np.ndarray:

@@ -597,7 +597,7 @@ def _run_exact(ode, t0, t_end, t_out, builtin, events) -> _Run:
     owner = np.repeat(np.arange(len(rows)), counts)
     steps = np.concatenate([f[1][k] for f, k in zip(found, kept)] + [np.zeros(0, dtype=int)])
     tau = np.concatenate([f[2][k] for f, k in zip(found, kept)] + [np.zeros(0)])
-    values = np.split(_interp(flow.samples(V[owner], steps), tau), np.cumsum(counts)[:-1])
+    values = np.split(_interp(flow.samples(V, steps, owner), tau), np.cumsum(counts)[:-1])
     ends = V @ flow.at(np.array([0.0, run_end]))[0]  # every value at the segment's two ends
     for k, (ev, (times, _, _)) in enumerate(zip(builtin, found)):
         _store(run, ev, times[kept[k]] + t0, values[k], ends[k], run_end, t0)
@@ -681,7 +681,7 @@ def _located(flow: ExactFlow, rows: np.ndarray, directions: np.ndarray) -> list:
         # (7 a step before its own step, then those of its own and the next step's first)
         nodes = se[:, None] + np.append(NODES[:7], 1.0)[None, :]
         at = own * n + 7 * se + np.sum(nodes <= ue[:, None], axis=1)
-        ge = _interp(flow.samples(C[own], se), ue - se)
+        ge = _interp(flow.samples(C, se, own), ue - se)
         seq = _inserted(both[r:].ravel(), at, ge)
         where = _inserted(where, at, ue)
         offsets = offsets + np.searchsorted(own, np.arange(r + 1))
@@ -723,7 +723,7 @@ def _refine_on_steps(flow: ExactFlow, seq, offsets, where, C: np.ndarray, direct
     lo, hi, f_lo, f_hi = where[i] - s, where[j] - s, seq[i], seq[j]
     tau = lo
     if len(owner):
-        G = flow.samples(C[owner], s)
+        G = flow.samples(C, s, owner)
         if len(owner) > FEW_BRACKETS:
             tau = illinois(lambda tt: _interp(G, tt), lo, hi, f_lo, f_hi)
         else:
@@ -952,17 +952,20 @@ def _run_streamed(ode, t0, t_end, t_out, method, rtol, atol, builtin, progress) 
 
 
 def _affine_motion(ode, table, Y: np.ndarray) -> tuple | None:
-    """(x, v, a, z) of every node at the output states Y of a linear time-invariant segment,
-    from :meth:`ReducedODE.motion_maps`: a = V (J s + b) exactly, where ``ode.motion`` takes a
-    central difference along the path for the zero-mass nodes (most of the time of a
-    thousand-unit Maxwell chain's outputs); None when the maps do not exist."""
+    """(x, v, a, z) of every node at the output states Y of a linear time-invariant segment:
+    positions ``x = X s + x_c`` by :meth:`ReducedODE.motion_maps`, so that ``v = X s'`` and
+    ``a = X J s'`` with ``s' = J s + b``, exactly and for every node (``ode.motion`` takes a
+    central difference along the path for the zero-mass nodes, most of the time of a
+    thousand-unit Maxwell chain's outputs; the maps' own V leaves the velocities of nodes
+    held by springs alone at 0, as :meth:`ReducedODE.complete` does); None without maps."""
     maps = ode.motion_maps()
     if maps is None:
         return None
-    X, x_c, V, v_c = maps
+    X, x_c = maps[:2]
     S = Y[: ode.n_motion]
-    acc = V @ (table._J @ S + table._b[:, None])
-    return X @ S + x_c[:, None], V @ S + v_c[:, None], acc, np.zeros((0, Y.shape[1]))
+    rate = table._J @ S + table._b[:, None]  # s'
+    x, v, a = X @ S + x_c[:, None], X @ rate, X @ (table._J @ rate)
+    return x, v, a, np.zeros((0, Y.shape[1]))
 
 
 def _joined(pieces: list):

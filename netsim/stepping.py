@@ -172,6 +172,8 @@ class _Stream:
         self.affine = _affine(table)
         self.maps = ode.motion_maps()
         self.directions = directions
+        self.partner = _partners(table, directions)
+        self.grazes: list[tuple] = []  # per block: (event, time, value, least |v| of the dip)
         self.size = ode.layout.size
         y0 = ode.y0
         self.E = y0[ode.layout.energies].copy()  # energies at the end of the last step [J]
@@ -311,12 +313,12 @@ class _Stream:
         busy = np.flatnonzero(~quiet)
         if len(busy):
             F = pos[busy].view(np.int8) - neg[busy].view(np.int8)  # +1, -1, 0: insignificant
-            self._crossings(sol, ts, t_old, busy, G[busy], absG[busy], F)
+            self._crossings(sol, ts, t_old, busy, G[busy], absG[busy], F, G)
         self.edge_g = G[:, -1].copy()
 
-    def _crossings(self, sol, ts, t_old, ev, G, absG, F) -> None:
+    def _crossings(self, sol, ts, t_old, ev, G, absG, F, G_all) -> None:
         """The crossings of events ``ev`` on their samples G (|G| ``absG``, significant signs
-        F), refined; their plateaus' tops and last signs updated."""
+        F; ``G_all`` every event's), refined; their plateaus' tops and last signs updated."""
         n_ev, width = G.shape
         # the sign of the last significant sample up to each one (the one before the block
         # first), forward-filled across insignificant samples where a row has them
@@ -353,8 +355,11 @@ class _Stream:
         # sign and the next one (all in one step of this block)
         d = self.directions[k]
         match = (d == 0) | (np.sign(g_c) == d)
+        # a mass's acceleration crossing either way may hide a dip of its velocity through 0
+        # between two samples (a graze): those are refined too, and looked into below
+        refine = match | (self.partner[k] >= 0)
         roots, values = np.full(len(k), np.nan), np.full(len(k), np.nan)
-        ml, mc = kl[match], c[match]
+        ml, mc = kl[refine], c[refine]
         mk = ev[ml]
         if len(mk):
             # the bracket: the last sample of the other sign before the crossing, and the next
@@ -410,9 +415,49 @@ class _Stream:
                     subset=True,
                     noise=ROUND_OFF * self.scale[mk[go]],
                 )
-            roots[match] = r
-            values[match] = value(r)
+            v = value(r)
+            if arrays is not None:
+                self._grazes(G_all, mk, lo, hi, r, v, step, t_lo, t_hi, arrays)
+            keep = match[refine]
+            roots[match], values[match] = r[keep], v[keep]
         self.found.append((k, np.sign(g_c), before_top, roots, values))
+
+    def _grazes(self, G_all, ev, lo, hi, t_star, v_star, step, t_lo, t_hi, arrays) -> None:
+        """Crush peaks between two samples of a mass's velocity of one sign: its acceleration
+        crosses 0 between them (events ``ev``, at ``t_star`` within [t_lo, t_hi]) where the
+        velocity ``v_star`` has the other sign, so the velocity falls through 0 before the
+        extremum (a minimum) or after it (a maximum).  Refined on the velocity's polynomial;
+        kept at the end where the dip and the samples around it rise above the final floor."""
+        crush = self.partner[ev]
+        inside = (crush >= 0) & (lo >= 0) & (hi == lo + 1) & np.isfinite(t_star)
+        j = np.flatnonzero(inside)
+        if not len(j):
+            return
+        kc, lo_j, hi_j = crush[j], lo[j], hi[j]
+        v_lo, v_hi, v_s = G_all[kc, lo_j], G_all[kc, hi_j], v_star[j]
+        before = (v_lo > 0) & (v_hi > 0) & (v_s < 0)  # a minimum below 0: falls before it
+        after = (v_lo < 0) & (v_hi < 0) & (v_s > 0)  # a maximum above 0: falls after it
+        j, kc = j[before | after], kc[before | after]
+        if not len(j):
+            return
+        first = before[before | after]
+        v_lo, v_hi, v_s = v_lo[before | after], v_hi[before | after], v_star[j]
+        a = np.where(first, t_lo[j], t_star[j])
+        b = np.where(first, t_star[j], t_hi[j])
+        g_a, g_b = np.where(first, v_lo, v_s), np.where(first, v_s, v_hi)
+        form, starts, hs, y_old, coef = arrays
+        Rg, g0, Rv, v0 = self.affine
+        st = step[j]
+        gy, gc = _poly(Rg, g0, kc, st, y_old, coef)
+
+        def g(tt, i):
+            return rk_rows(form, tt, starts[st[i]], hs[st[i]], gy[i], gc[i])
+
+        root = illinois(g, a, b, g_a, g_b, subset=True, noise=ROUND_OFF * self.scale[kc])
+        xy, xc = _poly(Rv, v0, kc, st, y_old, coef)
+        x = rk_rows(form, root, starts[st], hs[st], xy, xc)
+        least = np.minimum(np.minimum(np.abs(v_lo), np.abs(v_hi)), np.abs(v_s))
+        self.grazes.append((kc, root, x, least))
 
     # -- the end ---------------------------------------------------------------------------
     def finish(self) -> Streamed:
@@ -421,7 +466,7 @@ class _Stream:
         end_state = self._full(self.y_last[:, None])
         _, last = self.table.values(np.array([self.t_last]), end_state)
         floor = NOISE * np.maximum(self.scale, 1e-300)
-        crossings = _kept(self.found, self.carry, floor, n_ev)
+        crossings = _with_grazes(_kept(self.found, self.carry, floor, n_ev), self.grazes, floor)
         return Streamed(
             np.concatenate(self.out_t),
             np.hstack(self.out_Y),
@@ -485,6 +530,34 @@ def _kept(found: list[tuple], carry: np.ndarray, floor: np.ndarray, n_ev: int):
     roots, values = roots[pick], values[pick]
     # slices, not np.split: its Python loop costs ten times as much per event
     return [(roots[a:b], values[a:b]) for a, b in zip([0, *ends[:-1]], ends)]
+
+
+def _partners(table, directions: np.ndarray) -> np.ndarray:
+    """For each event, the crush event of the same mass when it is that mass's rebound (its
+    acceleration: the velocity's rate), else -1."""
+    out = np.full(len(table.p), -1)
+    zero = table.ode.dae.n_nodes
+    crush = np.flatnonzero(~table.rebound & (table.q == zero) & (directions < 0))
+    of_node = dict(zip(table.p[crush].tolist(), crush.tolist()))
+    for k in np.flatnonzero(table.rebound):
+        out[k] = of_node.get(int(table.p[k]), -1)
+    return out
+
+
+def _with_grazes(crossings: list, grazes: list[tuple], floor: np.ndarray) -> list:
+    """``crossings`` (per event: times, values) with the grazes whose dip rises above the
+    event's final ``floor``, in time order."""
+    if not grazes:
+        return crossings
+    ev, times, values, least = (np.concatenate(col) for col in zip(*grazes))
+    keep = least > floor[ev]
+    for k in np.unique(ev[keep]):
+        mine = keep & (ev == k)
+        t = np.concatenate([crossings[k][0], times[mine]])
+        v = np.concatenate([crossings[k][1], values[mine]])
+        order = np.argsort(t, kind="stable")
+        crossings[k] = (t[order], v[order])
+    return crossings
 
 
 def _affine(table):

@@ -89,10 +89,12 @@ def matrices(spec: Spec):
     return M, C, K
 
 
-def reference(spec: Spec, times: np.ndarray):
+def reference(spec: Spec, times: np.ndarray, motion: bool = False):
     """Positions (n_free, len(times)) and velocities of every free node, and the energy
     dissipated by then (E0 - kinetic - stored), by the test's own elimination and expm.
-    None when the zero-mass balances are singular (netsim must refuse those).
+    None when the zero-mass balances are singular (netsim must refuse those).  With
+    ``motion``: (positions, velocities, accelerations) of every free node instead, the
+    derivatives of the positions along the reduced system (every zero-mass node's too).
 
     Damped zero-mass nodes d obey ``C_dd v_d + C_dm v_m + Keff_d x_rest = 0``.  Where C_dd is
     singular (dampers joining only zero-mass nodes), its null space N (from an SVD; C_dd is
@@ -169,6 +171,9 @@ def reference(spec: Spec, times: np.ndarray):
     s0 = np.concatenate([np.zeros(nm + na), spec.v0])
     S = np.column_stack([scipy.linalg.expm(A * t) @ s0 for t in times])
     X = P @ Xr @ S[: nm + na]
+    if motion:  # x = P Xr r with r the first nm + na states: v = P Xr r', a = P Xr r''
+        rate = A @ S
+        return X, P @ Xr @ rate[: nm + na], P @ Xr @ (A @ rate)[: nm + na]
     V = np.zeros_like(X)
     V[m_idx] = S[nm + na :]
     if nd:

@@ -113,3 +113,34 @@ def test_doubling_keeps_a_long_undamped_run_exact(steps):
     x = v0 / w * np.sin(w * res.t)
     assert np.max(np.abs(res["car.x"] - x)) <= 1e-12 * (v0 / w)
     assert res.energy_balance_error < 1e-12
+
+
+@pytest.mark.parametrize("budget", [None, 0])
+def test_functionals_sampled_by_owner_are_each_one_carried_through_its_step(monkeypatch, budget):
+    """flow.samples(C, steps, owner), which carries each functional through the propagators
+    once (a 150-mass chain's exact run went from 29 s to 3 s), against the sample of each
+    (functional, step) pair computed alone: C[o] (P_j W[:, first]) for every node j; with a
+    budget of 0 pairs it goes step by step."""
+    from netsim import linear
+
+    if budget is not None:
+        monkeypatch.setattr(linear, "OWNED_VALUES", budget)
+    net = netsim.Network("chain").fixed("wall")
+    for i in range(6):
+        net.mass(f"m{i}", 1.0 + i, v0=1.0).spring(f"k{i}", f"m{i}", "wall" if i == 0 else
+                                                  f"m{i - 1}", 1e4 * (1 + i))  # fmt: skip
+        net.damper(f"c{i}", f"m{i}", "wall" if i == 0 else f"m{i - 1}", 3.0)
+    ode = netsim.reduce(netsim.assemble(net))
+    ls = linear.linear_system(ode)
+    flow = ls.flow(ls.initial(ode.y0[: ode.n_motion]), 0.3, np.array([0.3]))
+    st_ = flow.location
+    rng = np.random.default_rng(3)
+    C = rng.standard_normal((5, flow.W.shape[0]))
+    steps = rng.integers(0, len(st_.first), 40)
+    owner = rng.integers(0, len(C), 40)
+    got = flow.samples(C, steps, owner)
+    for k in range(40):
+        props = st_.props[st_.kind[steps[k]]]
+        w = flow.W[:, st_.first[steps[k]]]
+        alone = [C[owner[k]] @ (props[j] @ w) for j in range(len(linear.NODES))]
+        assert np.allclose(got[k], alone, rtol=1e-12, atol=1e-12 * np.abs(alone).max()), k

@@ -179,3 +179,13 @@ def test_the_largest_crush_on_python_floats_is_numpys():
                 h.largest()
             continue
         assert repr(h.largest()) == expected, h
+
+
+def test_a_mass_that_never_decelerates_prints_zero_not_minus_zero():
+    from netsim import cli
+
+    res, net = _many_masses(2)
+    res.data["m0.a"] = np.full(len(res.t), 1e-9)  # accelerates only: its decel rounds to 0
+    text = cli.summary("still", net, res)
+    row = [ln for ln in text.splitlines() if ln.startswith("m0 ")][-1]  # its deceleration row
+    assert "-0.000" not in row and " 0.000" in row, row

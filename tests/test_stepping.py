@@ -79,7 +79,19 @@ def test_streamed_runs_agree_with_the_reference(
         assert C >= np.max(X[i, k : k + d]) - 1e-7 * scale, name  # nothing larger missed
         assert C == pytest.approx(X[i, k + d + i], abs=1e-7 * scale), name
     assert np.max(np.abs(res.energy["dissipated"] - diss[:k])) <= 1e-7 * e0 + 1e-300
-    assert res.energy_balance_error < 1e-7
+    # BDF's global error (order at most 5) is larger: 1.8e-7 on a random network at rtol 1e-10
+    assert res.energy_balance_error < (1e-6 if method == "BDF" else 1e-7)
+    # every node's velocity and acceleration (zero-mass nodes held by springs alone came out
+    # 0 from the maps' own velocities, found in review).  Not DOP853's between its steps: its
+    # interpolant (scipy's) is off by up to 1e-5 on a stiff component even at rtol 1e-10, for
+    # the motion states themselves (its steps' ends are right), as solve_ivp's t_eval is
+    if method == "DOP853" and grid != "steps":
+        return
+    _, V, A = reference(spec, res.t, motion=True)
+    v_scale, a_scale = max(np.max(np.abs(V)), 1e-12), max(np.max(np.abs(A)), 1e-12)
+    for i, name in enumerate(names):
+        assert np.max(np.abs(res[f"{name}.v"] - V[i])) <= 1e-7 * v_scale, name
+        assert np.max(np.abs(res[f"{name}.a"] - A[i])) <= 1e-6 * a_scale, name
 
 
 def _chain(n: int) -> netsim.Network:
@@ -188,3 +200,43 @@ def test_the_finite_check_reads_blocks_and_loose_columns():
     block[2, 4] = np.inf
     assert not _all_finite([np.ones(4), *rows])
     assert not _all_finite([np.array([1.0, np.nan]), np.ones((2, 2))[0]])
+
+
+@pytest.mark.parametrize("method", ["RK45", "DOP853", "BDF"])
+def test_nodes_held_by_springs_alone_move_as_the_closed_form(method):
+    """A mass on two springs in series (k1, k2) to a wall, with a spring hanging free from
+    it: x_car = v0/w sin(w t) with w = sqrt(k1 k2 / (k1 + k2) / m); the joint moves k1 / (k1 +
+    k2) of the car's motion and the free spring's tip with the car.  Their velocities and
+    accelerations came out 0 on the streamed path (found in review)."""
+    m, k1, k2, v0 = 10.0, 1e4, 3e4, 2.0
+    net = (netsim.Network("series").mass("car", m, v0=v0).fixed("wall").node("j").node("tip")
+           .spring("s1", "car", "j", k=k1).spring("s2", "j", "wall", k=k2)
+           .spring("s3", "tip", "car", k=5e3))  # fmt: skip
+    res = netsim.simulate(net, 0.05, dt=1e-3, method=method, rtol=1e-10, atol=1e-13)
+    w = np.sqrt(k1 * k2 / (k1 + k2) / m)
+    t = res.t
+    car = {"x": v0 / w * np.sin(w * t), "v": v0 * np.cos(w * t), "a": -v0 * w * np.sin(w * t)}
+    share = {"car": 1.0, "j": k1 / (k1 + k2), "tip": 1.0}
+    for node, f in share.items():
+        for q, scale in (("x", v0 / w), ("v", v0), ("a", v0 * w)):
+            err = np.max(np.abs(res[f"{node}.{q}"] - f * car[q]))
+            assert err <= 1e-7 * scale, (node, q, err)
+
+
+@pytest.mark.parametrize("method, rtol", [("RK45", 1e-6), ("DOP853", 1e-6), ("DOP853", 1e-9)])
+def test_grazing_peaks_between_two_samples_are_found(method, rtol):
+    """The README's 7 kHz network (1 g between 1e6 N/m springs, next to an 873 kg car): the
+    tiny mass's velocity dips through 0 and back between two samples of a step (a graze) at
+    its first peaks; its acceleration crosses 0 there, and the velocity at that instant has
+    the other sign.  Every one of the 71 peaks of the first 10 ms equals the exact path's
+    (the samples alone missed up to 23 of them, the first peak among them)."""
+    net = (netsim.Network("stiff").mass("car", 873.0, v0=9.86).mass("tiny", 1e-3).fixed("pole")
+           .spring("k1", "car", "tiny", 1e6).spring("k2", "tiny", "pole", 1e6))  # fmt: skip
+    ex = netsim.simulate(net, 0.01, dt=1e-4, method="exact")
+    res = netsim.simulate(net, 0.01, dt=1e-4, method=method, rtol=rtol, atol=rtol * 1e-3)
+    t_ex, x_ex = ex.crush_peaks("tiny")
+    t_st, x_st = res.crush_peaks("tiny")
+    assert len(t_ex) == 71 and len(t_st) == 71
+    assert np.allclose(t_st, t_ex, atol=1e-7)
+    assert np.allclose(x_st, x_ex, rtol=0.0, atol=10 * rtol * np.abs(x_ex).max())
+    assert res.first_peak("tiny")[1] == pytest.approx(ex.first_peak("tiny")[1], abs=1e-7)
