@@ -407,7 +407,7 @@ def main(argv: list[str] | None = None) -> None:
             cold_start(table, repeat)
         if "chain" not in skip:
             for n in masses:
-                chain(table, "mass", n, repeat if n <= 1_000 else 1, folder)
+                chain(table, "mass", n, repeat, folder)
         if "maxwell" not in skip:
             chain(table, "maxwell", masses[0], repeat, folder)
         if "loading" not in skip:

@@ -945,9 +945,10 @@ def _run_streamed(ode, t0, t_end, t_out, method, rtol, atol, builtin, progress) 
         DIVERGED,
     )
     run = _Run(out.t, out.Y, _affine_motion(ode, table, out.Y), start=t0)
+    first, last = out.first.tolist(), out.last.tolist()  # floats, once: 20,000 events at 10k
     for k, e in enumerate(builtin):
         times, values = out.crossings[k]
-        _store_ivp(run, e, times, values, t0, out.first[k], out.t_end, out.last[k])
+        _store_ivp(run, e, times, values, t0, first[k], out.t_end, last[k])
     return run
 
 
