@@ -267,7 +267,7 @@ def summary(name: str, net, res) -> str:
                 f"{m:<12}{num(d, '.3f', 1 / G):>15}{num(t_d, '.2f', 1e3):>10}"
                 f"{num(clips[m], '.3f', 1 / G):>15}"
             )
-        lines += _more(len(decel))
+        lines += _more(len(decel), "every node's acceleration in --out FILE.csv|FILE.json")
     if res.transitions:
         lines.append(f"{len(res.transitions)} mode transition(s):")
         lines.append(f"  {'t [ms]':>12}  {'element':<16}{'old mode':<14}new mode")
@@ -287,13 +287,12 @@ def summary(name: str, net, res) -> str:
     return "\n".join(lines)
 
 
-def _more(rows: int) -> list[str]:
-    """The line that says how many rows of a table the summary left out, if any."""
+def _more(rows: int, where: str = "all of them in --out FILE.json, key summary") -> list[str]:
+    """The line that says how many rows of a table the summary left out (and ``where`` they
+    are), if any."""
     if rows <= MAX_ROWS_SHOWN:
         return []
-    return [
-        f"... and {rows - MAX_ROWS_SHOWN:,} more (all of them in --out FILE.json, key summary)"
-    ]
+    return [f"... and {rows - MAX_ROWS_SHOWN:,} more ({where})"]
 
 
 # -- check ---------------------------------------------------------------------------------------

@@ -182,7 +182,8 @@ def simulate(
     t_out = output_times(t_end, dt, t_eval)
     dae = ode.dae
     masses = [dae.node_names[i] for i in ode.roles.inertial if dae.mass[i] > 0]
-    targets = list(masses if max_crush_of is None else max_crush_of)
+    # each target once: a name given twice located its peaks twice (found in review)
+    targets = list(dict.fromkeys(masses if max_crush_of is None else max_crush_of))
     for target in targets:
         Snapshot.check_target(ode, target)
     builtin: list[CrushPeak | Rebound] = [CrushPeak(t) for t in targets]

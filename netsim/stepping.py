@@ -429,12 +429,14 @@ class _Stream:
         extremum (a minimum) or after it (a maximum).  Refined on the velocity's polynomial;
         kept at the end where the dip and the samples around it rise above the final floor."""
         crush = self.partner[ev]
-        inside = (crush >= 0) & (lo >= 0) & (hi == lo + 1) & np.isfinite(t_star)
+        inside = (crush >= 0) & np.isfinite(t_star)  # [lo, hi]: two samples in a row
         j = np.flatnonzero(inside)
         if not len(j):
             return
         kc, lo_j, hi_j = crush[j], lo[j], hi[j]
-        v_lo, v_hi, v_s = G_all[kc, lo_j], G_all[kc, hi_j], v_star[j]
+        # a bracket from the block's start: its sample is the last block's end (edge_g)
+        v_lo = np.where(lo_j >= 0, G_all[kc, np.maximum(lo_j, 0)], self.edge_g[kc])
+        v_hi, v_s = G_all[kc, hi_j], v_star[j]
         before = (v_lo > 0) & (v_hi > 0) & (v_s < 0)  # a minimum below 0: falls before it
         after = (v_lo < 0) & (v_hi < 0) & (v_s > 0)  # a maximum above 0: falls after it
         j, kc = j[before | after], kc[before | after]

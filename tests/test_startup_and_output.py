@@ -126,8 +126,9 @@ def test_the_summary_of_many_masses_shows_the_first_rows_and_the_json_has_all():
     shown = cli.MAX_ROWS_SHOWN
     rows = [ln.split()[0] for ln in lines if re.match(r"m\d+ ", ln)]
     assert rows == 2 * [f"m{i}" for i in range(shown)]
-    more = f"... and {250 - shown:,} more (all of them in --out FILE.json, key summary)"
-    assert lines.count(more) == 2
+    assert f"... and {250 - shown:,} more (all of them in --out FILE.json, key summary)" in lines
+    decel = "every node's acceleration in --out FILE.csv|FILE.json"
+    assert f"... and {250 - shown:,} more ({decel})" in lines
     few, net_few = _many_masses(shown)
     assert not any(ln.startswith("...") for ln in cli.summary("few", net_few, few).splitlines())
     assert sorted(res.key_figures()) == sorted(f"m{i}" for i in range(250))

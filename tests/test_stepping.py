@@ -223,17 +223,23 @@ def test_nodes_held_by_springs_alone_move_as_the_closed_form(method):
             assert err <= 1e-7 * scale, (node, q, err)
 
 
+@pytest.mark.parametrize("block", [None, 1])
 @pytest.mark.parametrize("method, rtol", [("RK45", 1e-6), ("DOP853", 1e-6), ("DOP853", 1e-9)])
-def test_grazing_peaks_between_two_samples_are_found(method, rtol):
+def test_grazing_peaks_between_two_samples_are_found(monkeypatch, method, rtol, block):
     """The README's 7 kHz network (1 g between 1e6 N/m springs, next to an 873 kg car): the
     tiny mass's velocity dips through 0 and back between two samples of a step (a graze) at
     its first peaks; its acceleration crosses 0 there, and the velocity at that instant has
     the other sign.  Every one of the 71 peaks of the first 10 ms equals the exact path's
-    (the samples alone missed up to 23 of them, the first peak among them)."""
+    (the samples alone missed up to 23 of them, the first peak among them), with blocks of
+    one step too (a graze right after a block's start was skipped, found in review); the
+    mass named twice in max_crush_of has its peaks once (they came twice)."""
+    if block is not None:
+        monkeypatch.setattr(stepping, "BLOCK_VALUES", block)
     net = (netsim.Network("stiff").mass("car", 873.0, v0=9.86).mass("tiny", 1e-3).fixed("pole")
            .spring("k1", "car", "tiny", 1e6).spring("k2", "tiny", "pole", 1e6))  # fmt: skip
     ex = netsim.simulate(net, 0.01, dt=1e-4, method="exact")
-    res = netsim.simulate(net, 0.01, dt=1e-4, method=method, rtol=rtol, atol=rtol * 1e-3)
+    res = netsim.simulate(net, 0.01, dt=1e-4, method=method, rtol=rtol, atol=rtol * 1e-3,
+                          max_crush_of=["tiny", "car", "tiny"])  # fmt: skip
     t_ex, x_ex = ex.crush_peaks("tiny")
     t_st, x_st = res.crush_peaks("tiny")
     assert len(t_ex) == 71 and len(t_st) == 71
