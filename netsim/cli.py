@@ -211,7 +211,7 @@ def cmd_linearize(args: argparse.Namespace) -> int:
 
 MAX_TRANSITIONS_SHOWN = 50
 # rows of each table of the summary: a chain of 10,000 masses would print 20,000 lines (and
-# take a third of its run to format them); --out FILE.json has every one, key summary
+# take a third of its run to format them); --out has every one (see _more)
 MAX_ROWS_SHOWN = 100
 G = 9.80665  # standard gravity [m/s^2]: decelerations print in g
 
